@@ -1,0 +1,240 @@
+"""Geometry of points, circular obstacles and segments, vectorised with numpy.
+
+Obstacles are circles stored as an array of shape (N, 3): centre x, centre y and radius r,
+all in metres. The segment test is the rectangle-circle test of Hu et al. 2019,
+Section IV, eqs. (7)-(14).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+FloatArray = npt.NDArray[np.float64]
+BoolArray = npt.NDArray[np.bool_]
+PointLike = Union[Sequence[float], FloatArray]
+
+EMPTY_OBSTACLES: FloatArray = np.zeros((0, 3))
+EMPTY_OBSTACLES.setflags(write=False)
+
+
+def as_point(value: Any, name: str) -> FloatArray:
+    """Convert ``value`` to a finite 2-D point.
+
+    Parameters
+    ----------
+    value : array_like, shape (2,)
+        Coordinates (x, y) in m.
+    name : str
+        Name used in the error message (``'start'``, ``'goal'``).
+
+    Returns
+    -------
+    ndarray, shape (2,)
+        The point as float64.
+
+    Raises
+    ------
+    ValueError
+        If the value is not two finite numbers; the message names ``name`` and the value.
+    """
+    try:
+        point = np.asarray(value, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise ValueError(f'{name} must be two numbers (x, y), got {value!r}')
+    if point.shape != (2,):
+        raise ValueError(f'{name} must be two numbers (x, y), got {point.size} values')
+    if not np.all(np.isfinite(point)):
+        raise ValueError(f'{name} must be finite, got ({point[0]:g}, {point[1]:g})')
+    return point
+
+
+def as_obstacles(obstacles: Any) -> FloatArray:
+    """Validate circular obstacles and return them as an (N, 3) array.
+
+    Parameters
+    ----------
+    obstacles : array_like, shape (N, 3)
+        Rows (x, y, r) in m; any sequence of triples or an (N, 3) array. Empty means none.
+
+    Returns
+    -------
+    ndarray, shape (N, 3)
+        A read-only float64 copy.
+
+    Raises
+    ------
+    ValueError
+        If the shape is wrong, a value is NaN or infinite, or a radius is not positive; the
+        message names the obstacle index and its values.
+    """
+    if obstacles is None:
+        return EMPTY_OBSTACLES
+    try:
+        array = np.array(obstacles, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError('obstacles must be rows of three numbers (x, y, r)')
+    if array.size == 0:
+        return EMPTY_OBSTACLES
+    if array.ndim != 2 or array.shape[1] != 3:
+        raise ValueError(f'obstacles must have shape (N, 3) as (x, y, r), got {array.shape}')
+    finite = np.isfinite(array).all(axis=1)
+    if not finite.all():
+        i = int(np.flatnonzero(~finite)[0])
+        raise ValueError(f'obstacle {i} must be finite, got {tuple(array[i].tolist())}')
+    positive = array[:, 2] > 0.0
+    if not positive.all():
+        i = int(np.flatnonzero(~positive)[0])
+        raise ValueError(f'obstacle {i} must have a radius > 0 m, got r = {array[i, 2]:g}')
+    array.setflags(write=False)
+    return array
+
+
+def path_length(path: FloatArray) -> float:
+    """Length of a polyline.
+
+    Parameters
+    ----------
+    path : ndarray, shape (N, 2)
+        Vertices in m.
+
+    Returns
+    -------
+    float
+        Sum of the segment lengths in m (0 for fewer than two points).
+    """
+    if len(path) < 2:
+        return 0.0
+    steps = np.diff(path, axis=0)
+    return float(np.sum(np.hypot(steps[:, 0], steps[:, 1])))
+
+
+def surface_distance(points: FloatArray, obstacles: FloatArray) -> FloatArray:
+    """Distance from each point to the nearest obstacle surface.
+
+    Parameters
+    ----------
+    points : ndarray, shape (K, 2)
+        Query points in m.
+    obstacles : ndarray, shape (N, 3)
+        Circles (x, y, r) in m.
+
+    Returns
+    -------
+    ndarray, shape (K,)
+        ``min_i(||p - c_i|| - r_i)`` in m; negative inside an obstacle, ``inf`` when
+        there are no obstacles.
+    """
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    if len(obstacles) == 0:
+        return np.full(len(points), np.inf)
+    dx = points[:, 0, None] - obstacles[None, :, 0]
+    dy = points[:, 1, None] - obstacles[None, :, 1]
+    return np.min(np.hypot(dx, dy) - obstacles[None, :, 2], axis=1)
+
+
+def segment_rectangle_distance(start: FloatArray, end: FloatArray, centres: FloatArray,
+                               half_width: float) -> FloatArray:
+    """Distance from obstacle centres to the rectangle around each segment, eqs. (7)-(14).
+
+    The segment from ``start`` to ``end`` is widened by ``half_width`` to both sides into
+    the rectangle ABCD of Fig. 7 (no caps beyond the end points). Each centre P is moved
+    into the rectangle's frame: translated by the midpoint O (eq. 7) and rotated by the
+    segment angle theta_1 (eqs. 8-9), then folded into the first quadrant (eq. 10). With
+    the corner A = (|OT|, half_width) the cases (a)-(d) of eqs. (11)-(14) are the clamped
+    distance ``hypot(max(X - X_A, 0), max(Y - Y_A, 0))``.
+
+    Parameters
+    ----------
+    start : ndarray, shape (2,) or (S, 2)
+        Segment start points T_i in m.
+    end : ndarray, shape (2,) or (S, 2)
+        Segment end points T_{i+k} in m (broadcast against ``start``).
+    centres : ndarray, shape (N, 2)
+        Obstacle centres P in m.
+    half_width : float
+        |AT_{i+k}| of eq. (8) in m (the paper uses 0.2).
+
+    Returns
+    -------
+    ndarray, shape (S, N)
+        Distance d in m from each centre to each rectangle; 0 inside the rectangle. A
+        segment collides with obstacle j when ``d[:, j] < r_j``.
+    """
+    start = np.asarray(start, dtype=np.float64).reshape(-1, 2)
+    end = np.asarray(end, dtype=np.float64).reshape(-1, 2)
+    start, end = np.broadcast_arrays(start, end)
+    mid = 0.5 * (start + end)                                   # eq. (7), point O
+    delta = end - start
+    length = np.hypot(delta[:, 0], delta[:, 1])                 # |T_i T_{i+k}|
+    safe = np.where(length > 0.0, length, 1.0)
+    cos_t = np.where(length > 0.0, delta[:, 0] / safe, 1.0)     # theta_1 of the segment
+    sin_t = np.where(length > 0.0, delta[:, 1] / safe, 0.0)
+    rel_x = centres[None, :, 0] - mid[:, 0, None]               # OP before rotation
+    rel_y = centres[None, :, 1] - mid[:, 1, None]
+    x_obs = np.abs(rel_x * cos_t[:, None] + rel_y * sin_t[:, None])    # eqs. (9)-(10)
+    y_obs = np.abs(rel_y * cos_t[:, None] - rel_x * sin_t[:, None])
+    x_a = 0.5 * length[:, None]                                 # eq. (8)
+    dx = np.maximum(x_obs - x_a, 0.0)                           # eqs. (11)-(14)
+    dy = np.maximum(y_obs - half_width, 0.0)
+    return np.hypot(dx, dy)
+
+
+def segments_clear(start: FloatArray, end: FloatArray, obstacles: FloatArray,
+                   half_width: float) -> BoolArray:
+    """Whether each segment's rectangle keeps clear of every obstacle (Section IV, Step 3).
+
+    Parameters
+    ----------
+    start, end : ndarray, shape (2,) or (S, 2)
+        Segment end points in m.
+    obstacles : ndarray, shape (N, 3)
+        Circles (x, y, r) in m.
+    half_width : float
+        Rectangle half-width in m.
+
+    Returns
+    -------
+    ndarray of bool, shape (S,)
+        ``True`` where ``d >= r`` for all obstacles (the segment is accepted).
+    """
+    start = np.asarray(start, dtype=np.float64).reshape(-1, 2)
+    end = np.asarray(end, dtype=np.float64).reshape(-1, 2)
+    count = max(len(start), len(end))
+    if len(obstacles) == 0:
+        return np.ones(count, dtype=bool)
+    d = segment_rectangle_distance(start, end, obstacles[:, :2], half_width)
+    return np.all(d >= obstacles[None, :, 2], axis=1)
+
+
+def in_bounds(points: FloatArray, bounds: Tuple[float, float, float, float] | None
+              ) -> BoolArray:
+    """Whether points lie inside the closed world rectangle.
+
+    Parameters
+    ----------
+    points : ndarray, shape (K, 2)
+        Points in m.
+    bounds : tuple of float or None
+        ``(xmin, ymin, xmax, ymax)`` in m; ``None`` means unbounded.
+
+    Returns
+    -------
+    ndarray of bool, shape (K,)
+        ``True`` inside or on the border.
+    """
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    if bounds is None:
+        return np.ones(len(points), dtype=bool)
+    xmin, ymin, xmax, ymax = bounds
+    return ((points[:, 0] >= xmin) & (points[:, 0] <= xmax)
+            & (points[:, 1] >= ymin) & (points[:, 1] <= ymax))
+
+
+def format_point(point: Sequence[float]) -> str:
+    """Format a point as ``(x, y)`` with millimetre precision for messages."""
+    x, y = float(point[0]), float(point[1])
+    return f'({x:.3f}, {y:.3f})' if math.isfinite(x + y) else f'({x}, {y})'
