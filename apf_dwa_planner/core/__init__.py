@@ -1,4 +1,5 @@
-"""ROS-free planning core: improved APF with DWA-style escape and path shortening.
+"""
+ROS-free planning core: improved APF with DWA-style escape and path shortening.
 
 The core depends on numpy only and never imports rclpy or message types.
 
@@ -8,6 +9,7 @@ Examples
 >>> result = plan(start=(0.0, 0.0), goal=(3.0, 0.0), obstacles=[], config=PlannerConfig())
 >>> result.status
 <PlanStatus.SUCCESS: 'SUCCESS'>
+
 """
 
 from apf_dwa_planner.core.config import CORE_PARAMETERS

@@ -1,4 +1,5 @@
-"""Planner configuration: the paper's Table I as defaults, validated on construction.
+"""
+Planner configuration: the paper's Table I as defaults, validated on construction.
 
 :class:`PlannerConfig` is the single schema of the core's parameters. Every field carries
 its description, unit and allowed range as dataclass metadata; :data:`CORE_PARAMETERS`
@@ -18,7 +19,8 @@ SHORTENING_MODES: Tuple[str, ...] = ('paper', 'farthest', 'optimal')
 
 @dataclass(frozen=True)
 class ParameterSpec:
-    """One row of the parameter schema.
+    """
+    One row of the parameter schema.
 
     Attributes
     ----------
@@ -38,6 +40,7 @@ class ParameterSpec:
         Allowed values of a string parameter, empty when free.
     read_only : bool
         Whether the value may only be set at start-up.
+
     """
 
     name: str
@@ -51,7 +54,8 @@ class ParameterSpec:
     read_only: bool = False
 
     def check(self, value: Any) -> Optional[str]:
-        """Return why ``value`` is not allowed for this parameter, or ``None`` if it is.
+        """
+        Return why ``value`` is not allowed for this parameter, or ``None`` if it is.
 
         Parameters
         ----------
@@ -62,6 +66,7 @@ class ParameterSpec:
         -------
         str or None
             A message naming the parameter and the value, or ``None`` when valid.
+
         """
         if self.kind == 'bool':
             if not isinstance(value, bool):
@@ -108,7 +113,8 @@ def _param(default: Any, kind: str, description: str, unit: str = '',
 
 @dataclass(frozen=True)
 class PlannerConfig:
-    """Parameters of the improved APF planner (Hu et al. 2019, Table I defaults).
+    """
+    Parameters of the improved APF planner (Hu et al. 2019, Table I defaults).
 
     Construction validates every field and the cross-field rules and raises
     :class:`ValueError` with a message naming the field and the value. Use
@@ -186,7 +192,8 @@ class PlannerConfig:
 
 
 def cross_field_problem(config: PlannerConfig) -> Optional[str]:
-    """Return why a combination of fields is not allowed, or ``None``.
+    """
+    Return why a combination of fields is not allowed, or ``None``.
 
     Parameters
     ----------
@@ -197,6 +204,7 @@ def cross_field_problem(config: PlannerConfig) -> Optional[str]:
     -------
     str or None
         A message naming the fields and values involved.
+
     """
     if config.goal_tolerance < config.step_size:
         return (f'goal_tolerance ({config.goal_tolerance:g} m) must be >= step_size '

@@ -1,4 +1,5 @@
-"""Potential fields and forces of the improved APF (Hu et al. 2019, Section III.A).
+"""
+Potential fields and forces of the improved APF (Hu et al. 2019, Section III.A).
 
 All functions take robot positions ``q`` of shape (K, 2) (or (2,)) and return one row per
 position; they are vectorised over positions and obstacles. Units: positions in m, gains as
@@ -8,9 +9,8 @@ the potentials (the paper's "force" per unit mass).
 
 from __future__ import annotations
 
-import numpy as np
-
 from apf_dwa_planner.core.geometry import FloatArray
+import numpy as np
 
 
 def _rows(q: FloatArray) -> FloatArray:
@@ -19,7 +19,8 @@ def _rows(q: FloatArray) -> FloatArray:
 
 def attractive_potential(q: FloatArray, goal: FloatArray, k_att: float, d_0: float
                          ) -> FloatArray:
-    """Bounded attractive potential U_att of eq. (1).
+    """
+    Bounded attractive potential U_att of eq. (1).
 
     Quadratic ``k_att * ||q - q_g||**2 / 2`` within ``d_0`` of the goal and conical
     beyond. The paper prints the conical branch as ``k_att * d_0 * (q - q_g)``; we use the
@@ -41,6 +42,7 @@ def attractive_potential(q: FloatArray, goal: FloatArray, k_att: float, d_0: flo
     -------
     ndarray, shape (K,)
         Potential values.
+
     """
     dist = np.hypot(*(_rows(q) - goal).T)
     return np.where(dist <= d_0, 0.5 * k_att * dist ** 2,
@@ -49,7 +51,8 @@ def attractive_potential(q: FloatArray, goal: FloatArray, k_att: float, d_0: flo
 
 def attractive_force(q: FloatArray, goal: FloatArray, k_att: float, d_0: float
                      ) -> FloatArray:
-    """Bounded attractive force F_att of eq. (2).
+    """
+    Bounded attractive force F_att of eq. (2).
 
     ``-k_att (q - q_g)`` within ``d_0`` of the goal, and the constant-magnitude
     ``-k_att d_0 (q - q_g) / ||q - q_g||`` beyond, so a far goal cannot overwhelm the
@@ -70,6 +73,7 @@ def attractive_force(q: FloatArray, goal: FloatArray, k_att: float, d_0: float
     -------
     ndarray, shape (K, 2)
         Force vectors; zero at the goal.
+
     """
     diff = _rows(q) - goal
     dist = np.hypot(diff[:, 0], diff[:, 1])
@@ -79,7 +83,8 @@ def attractive_force(q: FloatArray, goal: FloatArray, k_att: float, d_0: float
 
 def repulsive_potential(q: FloatArray, obstacles: FloatArray, k_rep: float, rho_0: float
                         ) -> FloatArray:
-    """Classic repulsive potential summed over obstacles (the paper leaves it unstated).
+    """
+    Classic repulsive potential summed over obstacles (the paper leaves it unstated).
 
     For each obstacle at surface distance ``rho = ||q - c|| - r`` the field of Khatib
     (1986) is ``k_rep / 2 * (1 / rho - 1 / rho_0)**2`` inside ``rho_0`` and zero beyond;
@@ -100,6 +105,7 @@ def repulsive_potential(q: FloatArray, obstacles: FloatArray, k_rep: float, rho_
     -------
     ndarray, shape (K,)
         Potential values; ``inf`` on or inside an obstacle.
+
     """
     q = _rows(q)
     if len(obstacles) == 0:
@@ -114,7 +120,8 @@ def repulsive_potential(q: FloatArray, obstacles: FloatArray, k_rep: float, rho_
 
 def repulsive_force(q: FloatArray, obstacles: FloatArray, k_rep: float, rho_0: float
                     ) -> FloatArray:
-    """Classic repulsive force, the negative gradient of :func:`repulsive_potential`.
+    """
+    Classic repulsive force, the negative gradient of :func:`repulsive_potential`.
 
     Per obstacle ``k_rep (1/rho - 1/rho_0) / rho**2`` along the unit vector from the
     obstacle centre to ``q`` when ``rho < rho_0``; summed over obstacles.
@@ -134,6 +141,7 @@ def repulsive_force(q: FloatArray, obstacles: FloatArray, k_rep: float, rho_0: f
     -------
     ndarray, shape (K, 2)
         Force vectors.
+
     """
     q = _rows(q)
     if len(obstacles) == 0:
@@ -149,7 +157,8 @@ def repulsive_force(q: FloatArray, obstacles: FloatArray, k_rep: float, rho_0: f
 
 def resultant_force(q: FloatArray, goal: FloatArray, obstacles: FloatArray, k_att: float,
                     k_rep: float, d_0: float, rho_0: float) -> FloatArray:
-    """Resultant force F = F_att + F_rep (Section II.A, Fig. 1).
+    """
+    Resultant force F = F_att + F_rep (Section II.A, Fig. 1).
 
     Parameters
     ----------
@@ -168,6 +177,7 @@ def resultant_force(q: FloatArray, goal: FloatArray, obstacles: FloatArray, k_at
     -------
     ndarray, shape (K, 2)
         Force vectors.
+
     """
     return (attractive_force(q, goal, k_att, d_0)
             + repulsive_force(q, obstacles, k_rep, rho_0))

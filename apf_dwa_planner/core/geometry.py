@@ -1,4 +1,5 @@
-"""Geometry of points, circular obstacles and segments, vectorised with numpy.
+"""
+Geometry of points, circular obstacles and segments, vectorised with numpy.
 
 Obstacles are circles stored as an array of shape (N, 3): centre x, centre y and radius r,
 all in metres. The segment test is the rectangle-circle test of Hu et al. 2019,
@@ -22,7 +23,8 @@ EMPTY_OBSTACLES.setflags(write=False)
 
 
 def as_point(value: Any, name: str) -> FloatArray:
-    """Convert ``value`` to a finite 2-D point.
+    """
+    Convert ``value`` to a finite 2-D point.
 
     Parameters
     ----------
@@ -40,6 +42,7 @@ def as_point(value: Any, name: str) -> FloatArray:
     ------
     ValueError
         If the value is not two finite numbers; the message names ``name`` and the value.
+
     """
     try:
         point = np.asarray(value, dtype=np.float64).reshape(-1)
@@ -53,7 +56,8 @@ def as_point(value: Any, name: str) -> FloatArray:
 
 
 def as_obstacles(obstacles: Any) -> FloatArray:
-    """Validate circular obstacles and return them as an (N, 3) array.
+    """
+    Validate circular obstacles and return them as an (N, 3) array.
 
     Parameters
     ----------
@@ -70,6 +74,7 @@ def as_obstacles(obstacles: Any) -> FloatArray:
     ValueError
         If the shape is wrong, a value is NaN or infinite, or a radius is not positive; the
         message names the obstacle index and its values.
+
     """
     if obstacles is None:
         return EMPTY_OBSTACLES
@@ -94,7 +99,8 @@ def as_obstacles(obstacles: Any) -> FloatArray:
 
 
 def path_length(path: FloatArray) -> float:
-    """Length of a polyline.
+    """
+    Length of a polyline.
 
     Parameters
     ----------
@@ -105,6 +111,7 @@ def path_length(path: FloatArray) -> float:
     -------
     float
         Sum of the segment lengths in m (0 for fewer than two points).
+
     """
     if len(path) < 2:
         return 0.0
@@ -113,7 +120,8 @@ def path_length(path: FloatArray) -> float:
 
 
 def surface_distance(points: FloatArray, obstacles: FloatArray) -> FloatArray:
-    """Distance from each point to the nearest obstacle surface.
+    """
+    Distance from each point to the nearest obstacle surface.
 
     Parameters
     ----------
@@ -127,6 +135,7 @@ def surface_distance(points: FloatArray, obstacles: FloatArray) -> FloatArray:
     ndarray, shape (K,)
         ``min_i(||p - c_i|| - r_i)`` in m; negative inside an obstacle, ``inf`` when
         there are no obstacles.
+
     """
     points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
     if len(obstacles) == 0:
@@ -138,7 +147,8 @@ def surface_distance(points: FloatArray, obstacles: FloatArray) -> FloatArray:
 
 def segment_rectangle_distance(start: FloatArray, end: FloatArray, centres: FloatArray,
                                half_width: float) -> FloatArray:
-    """Distance from obstacle centres to the rectangle around each segment, eqs. (7)-(14).
+    """
+    Distance from obstacle centres to the rectangle around each segment, eqs. (7)-(14).
 
     The segment from ``start`` to ``end`` is widened by ``half_width`` to both sides into
     the rectangle ABCD of Fig. 7 (no caps beyond the end points). Each centre P is moved
@@ -163,20 +173,23 @@ def segment_rectangle_distance(start: FloatArray, end: FloatArray, centres: Floa
     ndarray, shape (S, N)
         Distance d in m from each centre to each rectangle; 0 inside the rectangle. A
         segment collides with obstacle j when ``d[:, j] < r_j``.
+
     """
     start = np.asarray(start, dtype=np.float64).reshape(-1, 2)
     end = np.asarray(end, dtype=np.float64).reshape(-1, 2)
-    start, end = np.broadcast_arrays(start, end)
-    mid = 0.5 * (start + end)                                   # eq. (7), point O
-    delta = end - start
-    length = np.hypot(delta[:, 0], delta[:, 1])                 # |T_i T_{i+k}|
-    safe = np.where(length > 0.0, length, 1.0)
-    cos_t = np.where(length > 0.0, delta[:, 0] / safe, 1.0)     # theta_1 of the segment
-    sin_t = np.where(length > 0.0, delta[:, 1] / safe, 0.0)
-    rel_x = centres[None, :, 0] - mid[:, 0, None]               # OP before rotation
-    rel_y = centres[None, :, 1] - mid[:, 1, None]
-    x_obs = np.abs(rel_x * cos_t[:, None] + rel_y * sin_t[:, None])    # eqs. (9)-(10)
-    y_obs = np.abs(rel_y * cos_t[:, None] - rel_x * sin_t[:, None])
+    # Points as complex numbers x + iy: multiplying by exp(-i theta_1) is the rotation.
+    a = start[:, 0] + 1j * start[:, 1]
+    b = end[:, 0] + 1j * end[:, 1]
+    p = centres[:, 0] + 1j * centres[:, 1]
+    mid = 0.5 * (a + b)                                         # eq. (7), point O
+    delta = b - a
+    length = np.abs(delta)                                      # |T_i T_{i+k}|
+    # exp(-i theta_1); a zero-length segment keeps theta_1 = 0.
+    rotation = np.conj(delta) / np.where(length > 0.0, length, 1.0)
+    rotation = np.where(length > 0.0, rotation, 1.0)
+    local = (p[None, :] - mid[:, None]) * rotation[:, None]     # eq. (9): OP rotated
+    x_obs = np.abs(local.real)                                  # eq. (10)
+    y_obs = np.abs(local.imag)
     x_a = 0.5 * length[:, None]                                 # eq. (8)
     dx = np.maximum(x_obs - x_a, 0.0)                           # eqs. (11)-(14)
     dy = np.maximum(y_obs - half_width, 0.0)
@@ -185,7 +198,8 @@ def segment_rectangle_distance(start: FloatArray, end: FloatArray, centres: Floa
 
 def segments_clear(start: FloatArray, end: FloatArray, obstacles: FloatArray,
                    half_width: float) -> BoolArray:
-    """Whether each segment's rectangle keeps clear of every obstacle (Section IV, Step 3).
+    """
+    Whether each segment's rectangle keeps clear of every obstacle (Section IV, Step 3).
 
     Parameters
     ----------
@@ -200,6 +214,7 @@ def segments_clear(start: FloatArray, end: FloatArray, obstacles: FloatArray,
     -------
     ndarray of bool, shape (S,)
         ``True`` where ``d >= r`` for all obstacles (the segment is accepted).
+
     """
     start = np.asarray(start, dtype=np.float64).reshape(-1, 2)
     end = np.asarray(end, dtype=np.float64).reshape(-1, 2)
@@ -212,7 +227,8 @@ def segments_clear(start: FloatArray, end: FloatArray, obstacles: FloatArray,
 
 def in_bounds(points: FloatArray, bounds: Tuple[float, float, float, float] | None
               ) -> BoolArray:
-    """Whether points lie inside the closed world rectangle.
+    """
+    Whether points lie inside the closed world rectangle.
 
     Parameters
     ----------
@@ -225,6 +241,7 @@ def in_bounds(points: FloatArray, bounds: Tuple[float, float, float, float] | No
     -------
     ndarray of bool, shape (K,)
         ``True`` inside or on the border.
+
     """
     points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
     if bounds is None:

@@ -1,4 +1,5 @@
-"""The planner: classic APF and the improved APF of Hu et al. 2019 with path shortening.
+"""
+The planner: classic APF and the improved APF of Hu et al. 2019 with path shortening.
 
 :func:`plan` walks from the start in steps of ``step_size`` along the resultant force
 (Section II.A with the bounded attraction of Section III.A). The ``'classic'`` method stops
@@ -60,12 +61,10 @@ import math
 import time
 from typing import Any, List, Optional, Sequence, Tuple
 
-import numpy as np
-
 from apf_dwa_planner.core.config import PlannerConfig
 from apf_dwa_planner.core.escape import candidate_directions
 from apf_dwa_planner.core.escape import evaluate_candidates
-from apf_dwa_planner.core.escape import heading_score
+from apf_dwa_planner.core.escape import heading_degrees
 from apf_dwa_planner.core.geometry import as_obstacles
 from apf_dwa_planner.core.geometry import as_point
 from apf_dwa_planner.core.geometry import FloatArray
@@ -77,6 +76,7 @@ from apf_dwa_planner.core.result import Escape
 from apf_dwa_planner.core.result import PlanResult
 from apf_dwa_planner.core.result import PlanStatus
 from apf_dwa_planner.core.shortening import shorten_path
+import numpy as np
 
 METHODS: Tuple[str, ...] = ('improved', 'classic')
 """Planning methods accepted by :func:`plan`."""
@@ -86,7 +86,8 @@ ZERO_FORCE = 1e-9
 
 
 class _NeighbourList:
-    """Obstacles near an anchor point, rebuilt when the robot leaves the skin (Verlet list).
+    """
+    Obstacles near an anchor point, rebuilt when the robot leaves the skin (Verlet list).
 
     Parameters
     ----------
@@ -97,6 +98,7 @@ class _NeighbourList:
     skin : float
         How far in m the robot (and its candidates) may move from the anchor before the
         list is rebuilt.
+
     """
 
     def __init__(self, obstacles: FloatArray, reach: float, skin: float) -> None:
@@ -108,16 +110,25 @@ class _NeighbourList:
         self.radii = np.zeros(0)
         self.obstacles = obstacles[:0]
 
-    def update(self, q: complex, step: float) -> None:
-        """Rebuild the list if ``q`` or a point ``step`` away could leave the skin."""
+    def update(self, q: complex, step: float) -> bool:
+        """
+        Rebuild the list if ``q`` or a point ``step`` away could leave the skin.
+
+        Returns
+        -------
+        bool
+            Whether the list was rebuilt.
+
+        """
         if abs(q - self._anchor) + step <= self._skin:
-            return
+            return False
         self._anchor = q
         obs = self._all
         surface = np.hypot(obs[:, 0] - q.real, obs[:, 1] - q.imag) - obs[:, 2]
         self.obstacles = obs[surface <= self._reach]
         self.centres = self.obstacles[:, 0] + 1j * self.obstacles[:, 1]
         self.radii = self.obstacles[:, 2]
+        return True
 
 
 def _failure(status: PlanStatus, message: str, method: str, t0: float,
@@ -171,57 +182,70 @@ def _check_inputs(start: FloatArray, goal: FloatArray, obstacles: FloatArray,
 
 
 class _Walk:
-    """State of one APF walk (raw path, neighbour list, escapes)."""
+    """
+    State of one APF walk: the raw path, the neighbour list and the escapes.
+
+    Points are complex numbers ``x + 1j * y`` inside the walk: one numpy operation then
+    handles both coordinates, which halves the per-step overhead that dominates small scenes.
+    """
 
     def __init__(self, start: FloatArray, goal: FloatArray, obstacles: FloatArray,
                  config: PlannerConfig, improved: bool) -> None:
         self.config = config
         self.improved = improved
-        self.obstacles = obstacles
         self.goal = complex(goal[0], goal[1])
-        self.goal_xy = goal
         self.step = config.step_size
         self.half_step = 0.5 * config.step_size
         self.tabu = config.step_size * (1.0 - 1e-6)    # tabu radius around path points
+        self.margin = config.safety_margin
+        self.inv_rho_0 = 1.0 / config.rho_0
+        self.score_reach = max(config.dist_max, config.safety_margin) + config.step_size
         self.bounds = config.bounds
         # Path buffer, grown by doubling: one point per APF or escape step.
         self.buffer = np.empty(min(config.max_iterations + 2, 1024), dtype=np.complex128)
-        self.buffer[0] = complex(start[0], start[1])
+        self.q = complex(start[0], start[1])
+        self.buffer[0] = self.q
         self.count = 1
-        self.best = abs(self.goal - self.buffer[0])
+        self.best = abs(self.goal - self.q)
         reach = max(config.rho_0, config.dist_max, config.safety_margin + self.step)
         self.near = _NeighbourList(obstacles, reach, skin=max(10.0 * self.step, 0.5))
-        self.directions = candidate_directions(config.num_candidates)
-        self.offsets = self.step * (self.directions[:, 0] + 1j * self.directions[:, 1])
+        directions = candidate_directions(config.num_candidates)
+        self.offsets = self.step * (directions[:, 0] + 1j * directions[:, 1])
         self.escapes: List[Escape] = []
         self.branch: List[int] = []    # path indices of the current escape's forward steps
-
-    @property
-    def q(self) -> complex:
-        return complex(self.buffer[self.count - 1])
+        # Centre distances from the current point to the near obstacles, reused by the
+        # force once a step has been accepted (None when not known).
+        self._centre_dist: Optional[FloatArray] = None
 
     def path(self) -> FloatArray:
+        """Return the raw path so far, shape (N, 2), in m."""
         pts = self.buffer[:self.count]
         return np.stack([pts.real, pts.imag], axis=1)
 
     def append(self, point: complex) -> None:
+        """Add ``point`` to the path and move there."""
         if self.count == len(self.buffer):
             self.buffer = np.concatenate([self.buffer, np.empty_like(self.buffer)])
         self.buffer[self.count] = point
         self.count += 1
+        self.q = point
         self.best = min(self.best, abs(self.goal - point))
+        self._centre_dist = None
 
-    def segment_clear(self, a: complex, b: complex, surface_b: float) -> bool:
+    def _update_near(self) -> None:
+        if self.near.update(self.q, self.step):
+            self._centre_dist = None
+
+    def _segment_clear(self, a: complex, b: complex, surface_b: float) -> bool:
         """Whether the step a -> b keeps ``safety_margin`` (b's clearance is given)."""
-        margin = self.config.safety_margin
-        if surface_b < margin:
+        if surface_b < self.margin:
             return False
-        if surface_b >= margin + abs(b - a) or len(self.near.radii) == 0:
+        if surface_b >= self.margin + abs(b - a) or len(self.near.radii) == 0:
             return True            # every point of the segment is within |ab| of b
         return bool(segments_clear(np.array([a.real, a.imag]), np.array([b.real, b.imag]),
-                                   self.near.obstacles, margin)[0])
+                                   self.near.obstacles, self.margin)[0])
 
-    def inside(self, point: complex) -> bool:
+    def _inside(self, point: complex) -> bool:
         if self.bounds is None:
             return True
         xmin, ymin, xmax, ymax = self.bounds
@@ -234,42 +258,59 @@ class _Walk:
             return False
         if q == self.goal:
             return True
-        self.near.update(q, self.step)
-        surface = self._surface(self.goal)
-        if not self.segment_clear(q, self.goal, surface):
+        self._update_near()
+        surface = math.inf
+        if len(self.near.radii):
+            surface = (np.abs(self.near.centres - self.goal) - self.near.radii).min()
+        if not self._segment_clear(q, self.goal, surface):
             return False
         self.append(self.goal)
         return True
 
-    def _surface(self, point: complex) -> float:
-        if len(self.near.radii) == 0:
-            return math.inf
-        return float(np.min(np.abs(self.near.centres - point) - self.near.radii))
-
-    def potential(self, q: complex) -> float:
-        """Total potential U = U_att + U_rep at ``q`` (eq. 1 and the classic repulsion)."""
+    def potential(self) -> float:
+        """Total potential U = U_att + U_rep at the current point (eq. 1, classic U_rep)."""
         cfg = self.config
-        self.near.update(q, self.step)
-        dist_goal = abs(self.goal - q)
+        self._update_near()
+        dist_goal = abs(self.goal - self.q)
         if dist_goal <= cfg.d_0:
             total = 0.5 * cfg.k_att * dist_goal * dist_goal
         else:
             total = cfg.k_att * cfg.d_0 * (dist_goal - 0.5 * cfg.d_0)
         if len(self.near.radii):
-            rho = np.maximum(np.abs(self.near.centres - q) - self.near.radii, 1e-12)
-            term = np.maximum(1.0 / rho - 1.0 / cfg.rho_0, 0.0)
+            rho = np.maximum(np.abs(self.near.centres - self.q) - self.near.radii, 1e-12)
+            term = np.maximum(1.0 / rho - self.inv_rho_0, 0.0)
             total += 0.5 * cfg.k_rep * float(np.dot(term, term))
         return total
 
     def apf_step(self) -> Optional[str]:
-        """Take one APF step; return the local-minimum reason instead when stuck.
+        """Take one APF step; return the local-minimum reason instead when stuck."""
+        reason, new, new_dist = self.apf_proposal()
+        if reason is None:
+            self.append(new)
+            self._centre_dist = new_dist
+        return reason
 
-        The step follows the resultant force F = F_att + F_rep of eq. (2) and the classic
-        repulsion; see :mod:`apf_dwa_planner.core.forces` for the reference formulas.
+    def apf_proposal(self) -> Tuple[Optional[str], complex, Optional[FloatArray]]:
+        """
+        Propose the next APF step from the current point, or say why there is none.
+
+        The step has length ``step_size`` along the resultant force F = F_att + F_rep:
+        the bounded attraction of eq. (2) and the classic repulsion, the same formulas as
+        :func:`~apf_dwa_planner.core.forces.resultant_force` written for one point.
+
+        Returns
+        -------
+        reason : str or None
+            ``'zero_force'``, ``'blocked'`` or ``'oscillation'`` at a local minimum.
+        new : complex
+            The proposed point.
+        new_dist : ndarray or None
+            Centre distances from ``new`` to the near obstacles, for reuse.
+
         """
         cfg = self.config
         q = self.q
-        self.near.update(q, self.step)
+        self._update_near()
         # Attraction, eq. (2): linear within d_0, constant magnitude k_att * d_0 beyond.
         to_goal = self.goal - q
         dist_goal = abs(to_goal)
@@ -278,58 +319,82 @@ class _Walk:
         centres = self.near.centres
         if len(centres):
             away = q - centres
-            centre_dist = np.abs(away)
+            centre_dist = self._centre_dist if self._centre_dist is not None else np.abs(away)
             rho = np.maximum(centre_dist - self.near.radii, 1e-12)
-            magnitude = np.maximum(1.0 / rho - 1.0 / cfg.rho_0, 0.0) / (rho * rho)
-            force += cfg.k_rep * complex(np.dot(magnitude / centre_dist, away))
+            weight = np.maximum(1.0 / rho - self.inv_rho_0, 0.0) / (rho * rho * centre_dist)
+            force += cfg.k_rep * complex(np.dot(weight, away))
         size = abs(force)
         if size < ZERO_FORCE:
-            return 'zero_force'
+            return 'zero_force', q, None
         new = q + force * (self.step / size)
-        if not self.inside(new) or not self.segment_clear(q, new, self._surface(new)):
-            return 'blocked'
+        new_dist = None
+        surface = math.inf
+        if len(centres):
+            new_dist = np.abs(centres - new)
+            surface = (new_dist - self.near.radii).min()
+        if not self._inside(new) or not self._segment_clear(q, new, surface):
+            return 'blocked', new, None
         window = self.buffer[max(0, self.count - cfg.oscillation_window):self.count]
-        if float(np.min(np.abs(window - new))) < self.half_step:
-            return 'oscillation'
-        self.append(new)
-        return None
-
-    def escape_step(self) -> bool:
-        """Move to the best feasible candidate, eqs. (3)-(6); ``False`` when none is."""
-        cfg = self.config
-        q = self.q
-        self.near.update(q, self.step)
-        candidates = q + self.offsets
-        if len(self.near.radii):
-            surface = np.min(np.abs(candidates[:, None] - self.near.centres[None, :])
-                             - self.near.radii[None, :], axis=1)
-        else:
-            surface = np.full(len(candidates), math.inf)
-        feasible = surface >= cfg.safety_margin
-        xy = np.stack([candidates.real, candidates.imag], axis=1)
-        feasible &= in_bounds(xy, self.bounds)
-        # Rectangle test of Section IV only where the clearance alone does not settle it.
-        unsure = np.flatnonzero(feasible & (surface < cfg.safety_margin + self.step))
-        if len(unsure):
-            feasible[unsure] = segments_clear(np.array([q.real, q.imag]), xy[unsure],
-                                              self.near.obstacles, cfg.safety_margin)
-        # Tabu: never within step/2 of an earlier path point.
-        visited = self.buffer[:self.count]
-        visited = visited[np.abs(visited - q) < self.step + self.tabu]
-        if len(visited):
-            gap = np.min(np.abs(candidates[:, None] - visited[None, :]), axis=1)
-            feasible &= gap >= self.tabu
-        if not feasible.any():
-            return self._backtrack()
-        heading = heading_score(np.array([q.real, q.imag]), xy, self.goal_xy)
-        score = evaluate_candidates(heading, surface, feasible, cfg.dist_max)
-        self.append(complex(candidates[int(np.argmax(score))]))
-        self.branch.append(self.count - 1)
-        return True
+        if np.abs(window - new).min() < self.half_step:
+            return 'oscillation', new, None
+        return None, new, new_dist
 
     def start_escape(self) -> None:
         """Begin a depth-first escape rooted at the current point."""
         self.branch = [self.count - 1]
+
+    def escape_step(self) -> bool:
+        """
+        Move to the best feasible candidate, eqs. (3)-(6); ``False`` when exhausted.
+
+        Candidates are the ``num_candidates`` points at distance ``step_size``. A candidate
+        is infeasible within ``safety_margin`` of an obstacle, outside the world, when its
+        segment fails the rectangle test, or closer than ``step_size`` to an earlier path
+        point. With no feasible candidate the robot backs up one point along the escape.
+        """
+        cfg = self.config
+        q = self.q
+        self._update_near()
+        candidates = q + self.offsets
+        near = self.near
+        centres, radii, obstacles = near.centres, near.radii, near.obstacles
+        if len(radii):
+            # Only obstacles within dist_max (or the margin) of a candidate change its score.
+            close = np.abs(centres - q) - radii < self.score_reach
+            centres, radii, obstacles = centres[close], radii[close], obstacles[close]
+        if len(radii):
+            # (obstacles, candidates) layout: numpy reduces fast over the leading axis.
+            surface = (np.abs(centres[:, None] - candidates) - radii[:, None]).min(axis=0)
+            feasible = surface >= self.margin
+        else:
+            surface = np.full(len(candidates), math.inf)
+            feasible = np.ones(len(candidates), dtype=bool)
+        if self.bounds is not None:
+            xmin, ymin, xmax, ymax = self.bounds
+            if not (xmin + self.step <= q.real <= xmax - self.step
+                    and ymin + self.step <= q.imag <= ymax - self.step):
+                feasible &= ((candidates.real >= xmin) & (candidates.real <= xmax)
+                             & (candidates.imag >= ymin) & (candidates.imag <= ymax))
+        # Rectangle test of Section IV only where the clearance alone does not settle it.
+        unsure = np.flatnonzero(feasible & (surface < self.margin + self.step))
+        if len(unsure):
+            ends = np.stack([candidates[unsure].real, candidates[unsure].imag], axis=1)
+            feasible[unsure] = segments_clear(np.array([q.real, q.imag]), ends, obstacles,
+                                              self.margin)
+        # Tabu: never closer than step_size to an earlier path point.
+        visited = self.buffer[:self.count]
+        visited = visited[np.abs(visited - q) < self.step + self.tabu]
+        if len(visited):
+            gap = visited[:, None] - candidates
+            gap2 = (gap.real * gap.real + gap.imag * gap.imag).min(axis=0)
+            feasible &= gap2 >= self.tabu * self.tabu
+        if not feasible.any():
+            return self._backtrack()
+        heading = heading_degrees(self.offsets, self.goal - candidates)
+        score = evaluate_candidates(heading, surface, feasible, cfg.dist_max)
+        self.append(complex(candidates[int(np.argmax(score))]))
+        self.branch.append(self.count - 1)
+        return True
 
     def _backtrack(self) -> bool:
         """Step back along the escape branch from a dead end; ``False`` once exhausted."""
@@ -342,7 +407,8 @@ class _Walk:
 
 def plan(start: Any, goal: Any, obstacles: Any = (), config: Optional[PlannerConfig] = None,
          method: str = 'improved') -> PlanResult:
-    """Plan a collision-free path with classic or improved APF, then shorten it.
+    """
+    Plan a collision-free path with classic or improved APF, then shorten it.
 
     Parameters
     ----------
@@ -367,6 +433,7 @@ def plan(start: Any, goal: Any, obstacles: Any = (), config: Optional[PlannerCon
     -----
     The walk, its local-minimum test and its escape are described in the module
     docstring; :mod:`apf_dwa_planner.core.shortening` describes the shortening.
+
     """
     t0 = time.perf_counter()
     if config is None:
@@ -440,7 +507,7 @@ def _run(walk: _Walk, t0: float) -> Tuple[PlanStatus, str]:
                         f'the goal, after {walk.count - 1} steps')
             escape_start, escape_reason = walk.count - 1, reason
             walk.start_escape()
-            escape_ref = walk.potential(q)
+            escape_ref = walk.potential()
         if not walk.escape_step():
             q = walk.q
             _close_escape(walk, escape_start, escape_reason, escaped=False)
@@ -449,7 +516,7 @@ def _run(walk: _Walk, t0: float) -> Tuple[PlanStatus, str]:
                     f' found no feasible point among {cfg.num_candidates} candidates (all '
                     f'within safety_margin = {cfg.safety_margin:g} m of an obstacle, outside '
                     f'the world or already visited); {_closest(walk)}')
-        if walk.potential(walk.q) < escape_ref:
+        if walk.potential() < escape_ref:
             _close_escape(walk, escape_start, escape_reason, escaped=True)
             escape_start = -1
     if walk.try_arrive():

@@ -1,4 +1,5 @@
-"""Exact shortest paths among circular obstacles: the reference the benchmarks measure against.
+"""
+Exact shortest paths among circular obstacles: the reference the benchmarks measure against.
 
 The planner's paths are judged against the true optimum: the shortest collision-free path
 from ``start`` to ``goal`` among the circles inflated by a clearance ``c`` (radius
@@ -48,6 +49,7 @@ inflated circle is allowed, entering it is not. Circles that touch externally le
 lengths); ``path`` samples the arcs every ``arc_step`` radians, so its chords cut into the
 inflated circles by at most ``R * (1 - cos(arc_step / 2))`` (4e-5 m for R = 0.7 m and the
 default 1 degree).
+
 """
 
 from __future__ import annotations
@@ -76,7 +78,8 @@ _CHUNK = 2_000_000
 
 @dataclass(frozen=True)
 class ReferencePath:
-    """The exact shortest path (or why there is none).
+    """
+    The exact shortest path (or why there is none).
 
     Attributes
     ----------
@@ -94,6 +97,7 @@ class ReferencePath:
         Nodes of the visibility graph (0 when it was not needed).
     num_edges : int
         Undirected edges of the visibility graph (segments plus arcs).
+
     """
 
     exists: bool
@@ -170,7 +174,8 @@ def _in_bounds(points: FloatArray, box: Optional[FloatArray], eps: float) -> npt
 
 def _segments_blocked(a: FloatArray, b: FloatArray, centres: FloatArray, radii: FloatArray,
                       eps: float) -> npt.NDArray:
-    """Return whether each segment a[m]-b[m] enters the interior of any circle.
+    """
+    Return whether each segment a[m]-b[m] enters the interior of any circle.
 
     Parameters
     ----------
@@ -186,6 +191,7 @@ def _segments_blocked(a: FloatArray, b: FloatArray, centres: FloatArray, radii: 
     Returns
     -------
     ndarray of bool, shape (M,)
+
     """
     m = len(a)
     blocked = np.zeros(m, dtype=bool)
@@ -209,7 +215,8 @@ def _segments_blocked(a: FloatArray, b: FloatArray, centres: FloatArray, radii: 
 
 def _bitangents(centres: FloatArray, radii: FloatArray, eps: float
                 ) -> Tuple[FloatArray, FloatArray, IntArray, IntArray]:
-    """Return all outer and inner bitangent segments of every pair of circles.
+    """
+    Return all outer and inner bitangent segments of every pair of circles.
 
     Returns
     -------
@@ -217,6 +224,7 @@ def _bitangents(centres: FloatArray, radii: FloatArray, eps: float
         Tangent points on the first and second circle of each segment, in m.
     c1, c2 : ndarray of int, shape (M,)
         Indices of the two circles.
+
     """
     n = len(radii)
     ii, jj = np.triu_indices(n, 1)
@@ -250,7 +258,8 @@ def _bitangents(centres: FloatArray, radii: FloatArray, eps: float
 
 def _point_tangents(point: FloatArray, centres: FloatArray, radii: FloatArray, eps: float
                     ) -> Tuple[FloatArray, IntArray]:
-    """Return the tangent points from ``point`` to every circle not containing it.
+    """
+    Return the tangent points from ``point`` to every circle not containing it.
 
     Returns
     -------
@@ -259,6 +268,7 @@ def _point_tangents(point: FloatArray, centres: FloatArray, radii: FloatArray, e
         circle).
     circle : ndarray of int, shape (M,)
         Index of the circle of each tangent point.
+
     """
     delta = point[None, :] - centres
     d = np.linalg.norm(delta, axis=1)
@@ -274,7 +284,8 @@ def _point_tangents(point: FloatArray, centres: FloatArray, radii: FloatArray, e
 
 def _barriers(centres: FloatArray, radii: FloatArray, box: Optional[FloatArray], eps: float
               ) -> Tuple[IntArray, FloatArray]:
-    """Return the angles where each circle crosses another circle or a bounds line.
+    """
+    Return the angles where each circle crosses another circle or a bounds line.
 
     Returns
     -------
@@ -282,6 +293,7 @@ def _barriers(centres: FloatArray, radii: FloatArray, box: Optional[FloatArray],
         Circle index of each barrier.
     angle : ndarray, shape (B,)
         Angle in rad on that circle, in [0, 2 pi).
+
     """
     circles: list = []
     angles: list = []
@@ -328,7 +340,8 @@ def _points_free(points: FloatArray, centres: FloatArray, radii: FloatArray,
 
 def _dijkstra(num_nodes: int, eu: IntArray, ev: IntArray, ew: FloatArray, source: int,
               target: int) -> Tuple[float, IntArray]:
-    """Shortest path over undirected edges; return (length, predecessor directed edge).
+    """
+    Shortest path over undirected edges; return (length, predecessor directed edge).
 
     The predecessor array holds, for every settled node, the index of the directed edge
     used to reach it (edges ``k`` and ``k + E`` are the two directions of undirected edge
@@ -369,7 +382,8 @@ def shortest_path(start: Sequence[float], goal: Sequence[float],
                   obstacles: Union[Sequence[Sequence[float]], FloatArray],
                   clearance: float = 0.0, bounds: Optional[Sequence[float]] = None,
                   arc_step: float = math.radians(1.0)) -> ReferencePath:
-    """Compute the exact shortest collision-free path among inflated circles.
+    """
+    Compute the exact shortest collision-free path among inflated circles.
 
     Parameters
     ----------
@@ -403,6 +417,7 @@ def shortest_path(start: Sequence[float], goal: Sequence[float],
     >>> ref = shortest_path((0.0, 0.0), (4.0, 0.0), [(2.0, 0.0, 1.0)])
     >>> round(ref.length, 4)
     4.5113
+
     """
     s, g, obs, box = _validate(start, goal, obstacles, clearance, bounds)
     if not (math.isfinite(arc_step) and arc_step > 0.0):
@@ -521,7 +536,8 @@ def shortest_path_length(start: Sequence[float], goal: Sequence[float],
                          obstacles: Union[Sequence[Sequence[float]], FloatArray],
                          clearance: float = 0.0,
                          bounds: Optional[Sequence[float]] = None) -> float:
-    """Return the exact shortest path length in m, ``inf`` when there is no path.
+    """
+    Return the exact shortest path length in m, ``inf`` when there is no path.
 
     Parameters
     ----------
@@ -538,5 +554,6 @@ def shortest_path_length(start: Sequence[float], goal: Sequence[float],
     -------
     float
         See :func:`shortest_path`.
+
     """
     return shortest_path(start, goal, obstacles, clearance, bounds).length

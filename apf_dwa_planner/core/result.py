@@ -29,7 +29,8 @@ class PlanStatus(str, enum.Enum):
 
 @dataclass(frozen=True)
 class Escape:
-    """One local minimum met on the way, and the escape out of it (Section III.B).
+    """
+    One local minimum met on the way, and the escape out of it (Section III.B).
 
     Attributes
     ----------
@@ -44,6 +45,7 @@ class Escape:
         last point when the plan ended during the escape.
     escaped : bool
         Whether the escape ended because the robot left the minimum.
+
     """
 
     point: Tuple[float, float]
@@ -54,7 +56,7 @@ class Escape:
 
     @property
     def steps(self) -> int:
-        """Number of escape steps taken."""
+        """Return the number of escape steps taken."""
         return self.end_index - self.start_index
 
 
@@ -66,7 +68,8 @@ def _frozen(array: FloatArray) -> FloatArray:
 
 @dataclass(frozen=True)
 class PlanResult:
-    """Everything one call of :func:`~apf_dwa_planner.core.plan` found.
+    """
+    Everything one call of :func:`~apf_dwa_planner.core.plan` found.
 
     Attributes
     ----------
@@ -89,6 +92,7 @@ class PlanResult:
         Local minima met, in order.
     planning_time : float
         Wall-clock time of the whole call, shortening included, in s.
+
     """
 
     status: PlanStatus
@@ -114,7 +118,7 @@ class PlanResult:
 
     @property
     def num_escapes(self) -> int:
-        """Number of local minima escaped from."""
+        """Return the number of local minima escaped from."""
         return sum(1 for e in self.escapes if e.escaped)
 
     @property

@@ -1,4 +1,5 @@
-"""Built-in scenes: the situations of the paper's figures in its 10 m x 10 m world.
+"""
+Built-in scenes: the situations of the paper's figures in its 10 m x 10 m world.
 
 Every scene uses the paper's obstacle radius of 0.5 m unless it says otherwise. ``trap``
 marks the scenes where classic APF is expected to stop at a local minimum; the tests check
@@ -10,11 +11,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Dict, Tuple
 
-import numpy as np
-
 from apf_dwa_planner.core.geometry import as_obstacles
 from apf_dwa_planner.core.geometry import as_point
 from apf_dwa_planner.core.geometry import FloatArray
+import numpy as np
 
 PAPER_WORLD: Tuple[float, float, float, float] = (0.0, 0.0, 10.0, 10.0)
 """The paper's square world of width 10 m (Section V)."""
@@ -25,7 +25,8 @@ PAPER_RADIUS = 0.5
 
 @dataclass(frozen=True)
 class Scene:
-    """A planning problem: start, goal, circular obstacles and the world rectangle.
+    """
+    A planning problem: start, goal, circular obstacles and the world rectangle.
 
     Attributes
     ----------
@@ -41,6 +42,7 @@ class Scene:
         ``(xmin, ymin, xmax, ymax)`` in m, or empty for an unbounded world.
     trap : bool
         Whether classic APF is expected to stop at a local minimum here.
+
     """
 
     name: str
@@ -131,12 +133,14 @@ BUILTIN_SCENES: Dict[str, Scene] = _builtin()
 
 
 def get_scene(name: str) -> Scene:
-    """Return the built-in scene called ``name``.
+    """
+    Return the built-in scene called ``name``.
 
     Raises
     ------
     KeyError
         With the list of known names when there is no such scene.
+
     """
     try:
         return BUILTIN_SCENES[name]
@@ -146,7 +150,8 @@ def get_scene(name: str) -> Scene:
 
 def random_scene(seed: int, n_obstacles: int = 25, radius: Tuple[float, float] = (0.5, 0.5),
                  size: float = 10.0, clearance: float = 0.2) -> Scene:
-    """A seeded random scene in a ``size`` x ``size`` world, corner to corner.
+    """
+    Draw a seeded random scene in a ``size`` x ``size`` world, corner to corner.
 
     The start is at (0.5, 0.5) m and the goal at (size - 0.5, size - 0.5) m; obstacle
     centres are uniform over the world and radii uniform in ``radius``. Obstacles that
@@ -171,6 +176,7 @@ def random_scene(seed: int, n_obstacles: int = 25, radius: Tuple[float, float] =
     -------
     Scene
         The scene, named ``random_<seed>``.
+
     """
     rng = np.random.default_rng(seed)
     start = np.array([0.5, 0.5])

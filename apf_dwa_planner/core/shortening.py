@@ -1,4 +1,5 @@
-"""Path shortening with a safety margin (Hu et al. 2019, Section IV).
+"""
+Path shortening with a safety margin (Hu et al. 2019, Section IV).
 
 Every vertex of a shortened path is a vertex of the input path and the end points are kept,
 so by the triangle inequality a shortened path is never longer than its input. A shortcut
@@ -21,14 +22,13 @@ Modes
 
 from __future__ import annotations
 
-import numpy as np
-
 from apf_dwa_planner.core.config import SHORTENING_MODES
 from apf_dwa_planner.core.geometry import BoolArray
 from apf_dwa_planner.core.geometry import FloatArray
 from apf_dwa_planner.core.geometry import segments_clear
+import numpy as np
 
-_FIRST_CHUNK = 16
+_FIRST_CHUNK = 64
 
 
 def _near(obstacles: FloatArray, anchor: FloatArray, reach: float,
@@ -102,7 +102,8 @@ def _optimal_indices(path: FloatArray, obstacles: FloatArray,
 
 def shortcut_indices(path: FloatArray, obstacles: FloatArray, safety_margin: float,
                      mode: str = 'paper') -> list[int]:
-    """Indices of the raw points kept by the shortening pass (Section IV, Fig. 6).
+    """
+    Return the indices of the raw points kept by the shortening pass (Section IV, Fig. 6).
 
     Parameters
     ----------
@@ -120,6 +121,7 @@ def shortcut_indices(path: FloatArray, obstacles: FloatArray, safety_margin: flo
     -------
     list of int
         Increasing indices starting at 0 and ending at N - 1 (just ``[0]`` when N == 1).
+
     """
     if mode not in SHORTENING_MODES:
         raise ValueError(f'shortening must be one of {", ".join(SHORTENING_MODES)}, '
@@ -139,7 +141,8 @@ def shortcut_indices(path: FloatArray, obstacles: FloatArray, safety_margin: flo
 
 def shorten_path(path: FloatArray, obstacles: FloatArray, safety_margin: float,
                  mode: str = 'paper') -> FloatArray:
-    """Shorten a path by connecting its points with accepted shortcuts (Section IV).
+    """
+    Shorten a path by connecting its points with accepted shortcuts (Section IV).
 
     Parameters
     ----------
@@ -156,6 +159,7 @@ def shorten_path(path: FloatArray, obstacles: FloatArray, safety_margin: float,
     -------
     ndarray, shape (K, 2)
         The kept points, ``K <= N``, first and last equal to the input's.
+
     """
     path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
     return path[shortcut_indices(path, obstacles, safety_margin, mode)]
