@@ -1,0 +1,63 @@
+# apf_dwa_planner: the two commands of the README are `make demo` and `make test`.
+#
+#   make demo    set up .venv if needed, run the ROS demo (pictures in out/demo)
+#   make test    set up .venv if needed, run every test (core, node, linters, colcon layout)
+#   make bench   set up .venv if needed, run the benchmarks (figures in out/bench)
+#   make venv    only set up .venv: ROS 2 Jazzy Python wheels and tools from PyPI, then this
+#                package as an editable install (edits need no reinstall)
+#   make clean   remove build output, caches and out/ (keeps .venv); `make distclean` also .venv
+#
+# Needs only Python >= 3.10 with venv and pip; no ROS installation. PYTHON=python3.12 picks
+# another interpreter for a new .venv.
+
+PYTHON ?= python3
+VENV ?= .venv
+VENV_PYTHON := $(VENV)/bin/python
+STAMP := $(VENV)/.apf_dwa_planner-installed
+SCRIPTS := planner apf-dwa-plan demo
+
+# Keep DDS discovery on this machine (demo, tests and benchmarks talk only between local
+# processes); override with `make demo ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`.
+ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
+export ROS_AUTOMATIC_DISCOVERY_RANGE
+# The virtualenv is self-contained: a sourced ROS 2 installation (or another ROS wheel venv's
+# start-up variables) must not mix its Python packages and libraries into it.
+unexport PYTHONPATH AMENT_PREFIX_PATH LD_LIBRARY_PATH _ROS_WHEELS_BOOTSTRAP_COMPLETE
+
+.PHONY: demo test bench venv clean distclean
+
+demo: venv
+	MPLBACKEND=Agg $(VENV_PYTHON) -m apf_dwa_planner.demo
+
+test: venv
+	$(VENV_PYTHON) -m pytest test -q
+
+bench: venv
+	MPLBACKEND=Agg $(VENV_PYTHON) bench/run_all.py
+
+venv: $(STAMP)
+
+# Re-run only when the package's or the tools' requirements changed.
+$(STAMP): setup.py setup.cfg requirements-dev.txt
+	@test -x $(VENV_PYTHON) || { echo "Creating $(VENV) with $(PYTHON)"; $(PYTHON) -m venv $(VENV); }
+	@$(VENV_PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 10) else "$(VENV) has Python %s; 3.10 or newer is needed: rm -rf $(VENV); make PYTHON=python3.X ..." % sys.version.split()[0])'
+	@# colcon and the ament linters must never look inside the virtualenv.
+	@touch $(VENV)/COLCON_IGNORE $(VENV)/AMENT_IGNORE
+	@echo "Installing ROS 2 Jazzy wheels and tools into $(VENV) (about a minute the first time)"
+	$(VENV_PYTHON) -m pip install --quiet --disable-pip-version-check -r requirements-dev.txt
+	$(VENV_PYTHON) -m pip install --quiet --disable-pip-version-check -e '.[plot,test]'
+	@# setup.cfg sends scripts to lib/apf_dwa_planner for colcon and `ros2 run`; pip's
+	@# editable install puts them into $(VENV)/bin, a legacy `setup.py develop` does not.
+	@for script in $(SCRIPTS); do \
+	  if [ ! -e $(VENV)/bin/$$script ] && [ -e $(VENV)/lib/apf_dwa_planner/$$script ]; then \
+	    ln -s ../lib/apf_dwa_planner/$$script $(VENV)/bin/$$script; fi; \
+	  test -x $(VENV)/bin/$$script || { echo "error: $(VENV)/bin/$$script was not installed" >&2; exit 1; }; \
+	done
+	@touch $@
+
+clean:
+	rm -rf build install log out .pytest_cache .hypothesis *.egg-info
+	find . -path ./$(VENV) -prune -o -name __pycache__ -type d -prune -exec rm -rf {} +
+
+distclean: clean
+	rm -rf $(VENV)

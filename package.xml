@@ -1,0 +1,34 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>apf_dwa_planner</name>
+  <version>0.1.0</version>
+  <description>
+    Improved artificial potential field path planner after Hu et al. (2019), "An Improved
+    Artificial Potential Field Method Based on DWA and Path Optimization": a DWA-style candidate
+    search that escapes local minima, followed by path shortening. A ROS 2 node plans from a
+    start to goal poses around circular obstacles given as visualization markers and publishes
+    the raw and the shortened path as nav_msgs/Path.
+  </description>
+  <maintainer email="maintainer@example.com">apf_dwa_planner maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+
+  <test_depend>ament_flake8</test_depend>
+  <test_depend>ament_pep257</test_depend>
+  <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,44 @@
+"""Setuptools description of the ament_python package ``apf_dwa_planner``."""
+
+from glob import glob
+import os
+
+from setuptools import find_packages
+from setuptools import setup
+
+package_name = 'apf_dwa_planner'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test', 'test.*']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/apf_dwa_msgs_notes',
+         [path for path in glob('apf_dwa_msgs_notes/*') if os.path.isfile(path)]),
+    ],
+    install_requires=['setuptools', 'numpy'],
+    extras_require={
+        'plot': ['matplotlib'],
+        'test': ['pytest', 'hypothesis', 'pyyaml'],
+    },
+    tests_require=['pytest', 'hypothesis', 'pyyaml'],
+    zip_safe=True,
+    maintainer='apf_dwa_planner maintainers',
+    maintainer_email='maintainer@example.com',
+    description=(
+        'Improved artificial potential field planner (Hu et al. 2019) with DWA-style '
+        'local-minimum escape and path shortening, as a ROS 2 Jazzy node.'
+    ),
+    license='Apache-2.0',
+    python_requires='>=3.10',
+    entry_points={
+        'console_scripts': [
+            'planner = apf_dwa_planner.node:main',
+            'apf-dwa-plan = apf_dwa_planner.cli:main',
+            'demo = apf_dwa_planner.demo:main',
+        ],
+    },
+)
