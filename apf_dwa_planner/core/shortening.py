@@ -29,6 +29,7 @@ from apf_dwa_planner.core.geometry import segments_clear
 import numpy as np
 
 _FIRST_CHUNK = 64
+_LARGEST_CHUNK = 256
 
 
 def _near(obstacles: FloatArray, anchor: FloatArray, reach: float,
@@ -63,7 +64,7 @@ def _paper_next(path: FloatArray, anchor: int, obstacles: FloatArray,
             return int(targets[0]) - 1 + int(np.argmin(clear))
         best = int(targets[-1])
         start = best + 1
-        chunk *= 2
+        chunk = min(2 * chunk, _LARGEST_CHUNK)
     return best
 
 
