@@ -31,10 +31,11 @@ Not walking back into the well
     find new ground.
 Dead ends
     The escape is a depth-first search guided by G: when no candidate is feasible, the robot
-    steps back along the current escape's own branch (the step back is part of the raw path)
-    and scores candidates there. The escape fails with ``NO_VALID_PATH`` only when it has
-    backed up to where it began with nothing left to explore, so any gap wider than the
-    safety margin that the tabu spacing can reach is found within ``max_iterations``.
+    steps back one point along its path (the step back is part of the raw path) and scores
+    candidates there, backing out of the escape and then out of earlier APF steps if need
+    be. The walk fails with ``NO_VALID_PATH`` only when it has backed up to the start with
+    nothing left to explore, so a passage wider than the safety margin that the tabu spacing
+    can reach is found within ``max_iterations``.
 Termination
     The walk ends on reaching the goal (success), on ``max_iterations`` steps or when no
     escape candidate is feasible (``NO_VALID_PATH``), or after ``timeout`` seconds
@@ -212,7 +213,9 @@ class _Walk:
         directions = candidate_directions(config.num_candidates)
         self.offsets = self.step * (directions[:, 0] + 1j * directions[:, 1])
         self.escapes: List[Escape] = []
-        self.branch: List[int] = []    # path indices of the current escape's forward steps
+        # Path indices of the forward steps (APF and escape) not yet backed out of: the
+        # depth-first stack of the escape. Backtracking pops it.
+        self.trail: List[int] = [0]
         # Centre distances from the current point to the near obstacles, reused by the
         # force once a step has been accepted (None when not known).
         self._centre_dist: Optional[FloatArray] = None
@@ -287,6 +290,7 @@ class _Walk:
         reason, new, new_dist = self.apf_proposal()
         if reason is None:
             self.append(new)
+            self.trail.append(self.count - 1)
             self._centre_dist = new_dist
         return reason
 
@@ -339,10 +343,6 @@ class _Walk:
             return 'oscillation', new, None
         return None, new, new_dist
 
-    def start_escape(self) -> None:
-        """Begin a depth-first escape rooted at the current point."""
-        self.branch = [self.count - 1]
-
     def escape_step(self) -> bool:
         """
         Move to the best feasible candidate, eqs. (3)-(6); ``False`` when exhausted.
@@ -393,15 +393,15 @@ class _Walk:
         heading = heading_degrees(self.offsets, self.goal - candidates)
         score = evaluate_candidates(heading, surface, feasible, cfg.dist_max)
         self.append(complex(candidates[int(np.argmax(score))]))
-        self.branch.append(self.count - 1)
+        self.trail.append(self.count - 1)
         return True
 
     def _backtrack(self) -> bool:
-        """Step back along the escape branch from a dead end; ``False`` once exhausted."""
-        self.branch.pop()
-        if not self.branch:
+        """Step back along the path from a dead end; ``False`` once back at the start."""
+        self.trail.pop()
+        if not self.trail:
             return False
-        self.append(complex(self.buffer[self.branch[-1]]))
+        self.append(complex(self.buffer[self.trail[-1]]))
         return True
 
 
@@ -506,16 +506,15 @@ def _run(walk: _Walk, t0: float) -> Tuple[PlanStatus, str]:
                         f'{format_point((q.real, q.imag))}, {abs(walk.goal - q):.3f} m from '
                         f'the goal, after {walk.count - 1} steps')
             escape_start, escape_reason = walk.count - 1, reason
-            walk.start_escape()
             escape_ref = walk.potential()
         if not walk.escape_step():
             q = walk.q
             _close_escape(walk, escape_start, escape_reason, escaped=False)
             return (PlanStatus.NO_VALID_PATH,
-                    f'the escape from the local minimum near {format_point((q.real, q.imag))}'
-                    f' found no feasible point among {cfg.num_candidates} candidates (all '
-                    f'within safety_margin = {cfg.safety_margin:g} m of an obstacle, outside '
-                    f'the world or already visited); {_closest(walk)}')
+                    f'no path: the escape backed up to the start after {walk.count - 1} '
+                    f'steps with no feasible candidate left (every point within '
+                    f'safety_margin = {cfg.safety_margin:g} m of an obstacle, outside the '
+                    f'world or already visited); {_closest(walk)}')
         if walk.potential() < escape_ref:
             _close_escape(walk, escape_start, escape_reason, escaped=True)
             escape_start = -1

@@ -1,0 +1,387 @@
+"""
+ROS round trip: goal published -> optimized_path received, through the node in another process.
+
+Starts the ``planner`` executable (next to ``sys.executable``; ``python -c`` on
+:func:`apf_dwa_planner.node.main` when it is not installed) with a private random
+``ROS_DOMAIN_ID`` and discovery limited to localhost, publishes 25 obstacles as a latched
+``MarkerArray`` (CYLINDER markers in ``map``), checks that the node has them (a goal inside an
+obstacle must come back ``GOAL_OCCUPIED``), then publishes ``goals`` goals one at a time, each
+with a unique ``header.stamp``, and waits for the ``optimized_path`` and the
+``planning_status`` that carry that stamp. Prints the median and p95 of the latency and,
+beside it, the node's own share (``planning_time_ms`` from ``planning_status``); the rest is
+transport, serialisation, the node's message handling and this process's executor. The goals
+are random free points of the 10 m x 10 m world; whether a path exists is known from the
+reference solver, and the node's answer is checked against it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+from pathlib import Path
+import random
+import signal
+import subprocess
+import sys
+import time
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
+
+from apf_dwa_planner.core import PlannerConfig
+from apf_dwa_planner.core.reference import shortest_path
+from apf_dwa_planner.core.scenes import random_scene
+from apf_dwa_planner.core.scenes import Scene
+from builtin_interfaces.msg import Time
+from common import add_common_arguments
+from common import fmt
+from common import out_dir
+from common import pyplot
+from common import REPO_ROOT
+from common import save
+from common import stats
+from common import table
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import Path as PathMsg
+import numpy as np
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy
+from rclpy.qos import HistoryPolicy
+from rclpy.qos import QoSProfile
+from rclpy.qos import ReliabilityPolicy
+from visualization_msgs.msg import Marker
+from visualization_msgs.msg import MarkerArray
+
+LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                     reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""QoS of the obstacle publisher and of the output subscriptions (the node's outputs are
+latched)."""
+
+GOAL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+"""QoS of the goal publisher (like RViz's goal tool)."""
+
+START = (0.5, 0.5)
+"""Start of every plan (the node's ``start`` parameter) in m."""
+
+STAMP_BASE = 100000
+"""``header.stamp.sec`` of the first goal; goal ``i`` carries ``STAMP_BASE + i``."""
+
+
+def planner_command() -> List[str]:
+    """Return the command that starts the node: ``planner`` beside the interpreter if any."""
+    exe = Path(sys.executable).parent / 'planner'
+    if exe.exists():
+        return [str(exe)]
+    return [sys.executable, '-c',
+            'import sys; from apf_dwa_planner.node import main; sys.exit(main())']
+
+
+def bench_scene(seed: int, clearance: float) -> Scene:
+    """Return a solvable 25-obstacle scene of radius 0.5 m (first solvable seed from ``seed``)."""
+    for k in range(1000):
+        scene = random_scene(seed + k, n_obstacles=25, radius=(0.5, 0.5), size=10.0,
+                             clearance=clearance)
+        if shortest_path(scene.start, scene.goal, scene.obstacles, clearance,
+                         scene.world_bounds).exists:
+            return scene
+    raise RuntimeError('no solvable scene found')
+
+
+def random_goals(scene: Scene, count: int, clearance: float, seed: int
+                 ) -> List[Tuple[float, float, bool]]:
+    """Return ``count`` free goals (x, y, reachable) drawn uniformly in [0.5, 9.5]^2 m."""
+    rng = np.random.default_rng(seed)
+    obstacles = scene.obstacles
+    goals = []
+    while len(goals) < count:
+        x, y = rng.uniform(0.5, 9.5, 2)
+        surface = np.hypot(obstacles[:, 0] - x, obstacles[:, 1] - y) - obstacles[:, 2]
+        if surface.min() < clearance + 0.05 or math.hypot(x - START[0], y - START[1]) < 0.5:
+            continue
+        ref = shortest_path(START, (x, y), obstacles, clearance, scene.world_bounds)
+        goals.append((float(x), float(y), ref.exists))
+    return goals
+
+
+def markers(scene: Scene) -> MarkerArray:
+    """Return the scene's obstacles as CYLINDER markers in ``map`` (namespace ``bench``)."""
+    out = MarkerArray()
+    for i, (x, y, r) in enumerate(scene.obstacles):
+        m = Marker()
+        m.header.frame_id = 'map'
+        m.ns = 'bench'
+        m.id = i
+        m.type = Marker.CYLINDER
+        m.action = Marker.ADD
+        m.pose.position.x = float(x)
+        m.pose.position.y = float(y)
+        m.pose.orientation.w = 1.0
+        m.scale.x = m.scale.y = 2.0 * float(r)
+        m.scale.z = 1.0
+        m.color.a = 1.0
+        out.markers.append(m)
+    return out
+
+
+def _status_values(msg: DiagnosticArray) -> Dict[str, str]:
+    """Key/value pairs of the first status, plus ``level`` and ``message``."""
+    if not msg.status:
+        return {}
+    st = msg.status[0]
+    values = {kv.key: kv.value for kv in st.values}
+    values['level'] = str(int.from_bytes(st.level, 'little') if isinstance(st.level, bytes)
+                          else int(st.level))
+    values['message'] = st.message
+    return values
+
+
+class _Client:
+    """Publishers and subscriptions of the benchmark, in an isolated rclpy context."""
+
+    def __init__(self, domain_id: int) -> None:
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node('apf_dwa_bench_roundtrip', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.goal_pub = self.node.create_publisher(PoseStamped, 'goal_pose', GOAL_QOS)
+        self.obstacle_pub = self.node.create_publisher(MarkerArray, 'obstacles', LATCHED)
+        self.paths: Dict[Tuple[int, int], Tuple[float, int]] = {}
+        self.status: Dict[Tuple[int, int], Tuple[float, Dict[str, str]]] = {}
+        self.path_sub = self.node.create_subscription(PathMsg, 'optimized_path',
+                                                      self._on_path, LATCHED)
+        self.status_sub = self.node.create_subscription(DiagnosticArray, 'planning_status',
+                                                        self._on_status, LATCHED)
+
+    def _on_path(self, msg: PathMsg) -> None:
+        key = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+        self.paths[key] = (time.perf_counter(), len(msg.poses))
+
+    def _on_status(self, msg: DiagnosticArray) -> None:
+        key = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+        self.status[key] = (time.perf_counter(), _status_values(msg))
+
+    def spin_until(self, done: Callable[[], bool], timeout: float,
+                   proc: Optional[subprocess.Popen] = None) -> bool:
+        """Spin until ``done()`` or ``timeout`` s; false on timeout or when ``proc`` died."""
+        deadline = time.monotonic() + timeout
+        while not done():
+            if time.monotonic() > deadline or (proc is not None and proc.poll() is not None):
+                return False
+            self.executor.spin_once(timeout_sec=0.01)
+        return True
+
+    def send_goal(self, x: float, y: float, index: int) -> Tuple[Tuple[int, int], float]:
+        """Publish goal ``index``; return its stamp key and the publish time."""
+        msg = PoseStamped()
+        msg.header.frame_id = 'map'
+        msg.header.stamp = Time(sec=STAMP_BASE + index, nanosec=0)
+        msg.pose.position.x = x
+        msg.pose.position.y = y
+        msg.pose.orientation.w = 1.0
+        t0 = time.perf_counter()
+        self.goal_pub.publish(msg)
+        return (STAMP_BASE + index, 0), t0
+
+    def close(self) -> None:
+        """Destroy the node and shut the context down."""
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def _stop(proc: subprocess.Popen) -> Optional[int]:
+    """SIGINT the node (the process this module started), then kill it after 10 s."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=10.0)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=5.0)
+    return proc.returncode
+
+
+def run(goals: Optional[int] = None, quick: bool = False, out: Optional[Path] = None,
+        domain_id: Optional[int] = None, seed: int = 0,
+        startup_timeout: float = 60.0, goal_timeout: float = 10.0) -> Dict[str, Any]:
+    """
+    Run the round-trip benchmark against a node in another process.
+
+    Parameters
+    ----------
+    goals : int, optional
+        Goals to send (200 by default, 20 with ``quick``).
+    quick : bool
+        Fewer goals.
+    out : Path, optional
+        Output folder (the plot and the node's log go there).
+    domain_id : int, optional
+        ROS domain of the node and this client; a random one in 1..101 by default.
+    seed : int
+        Seed of the scene and the goals.
+    startup_timeout, goal_timeout : float
+        Bounded waits in s for the node to come up and for each answer.
+
+    Returns
+    -------
+    dict
+        ``goals``, ``answered``, ``lost``, ``correct`` (success iff a path exists),
+        ``latency_ms`` / ``status_latency_ms`` / ``planning_ms`` / ``overhead_ms``
+        statistics, ``domain_id``, ``command``, ``returncode`` and ``plots``; ``error`` when
+        the node did not come up.
+
+    """
+    folder = out_dir(out)
+    goals = goals if goals is not None else (20 if quick else 200)
+    if domain_id is None:
+        domain_id = random.Random(os.getpid() ^ time.time_ns()).randint(1, 101)
+    clearance = PlannerConfig().safety_margin
+    scene = bench_scene(seed * 1000 + 4242, clearance)
+    targets = random_goals(scene, goals, clearance, seed * 1000 + 77)
+    command = planner_command() + [
+        '--ros-args', '-p', f'start:=[{START[0]}, {START[1]}]',
+        '-p', 'world_bounds:=[0.0, 0.0, 10.0, 10.0]']
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(domain_id)
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    env['PYTHONPATH'] = os.pathsep.join(
+        p for p in (str(REPO_ROOT), env.get('PYTHONPATH', '')) if p)
+    log_path = folder / 'ros_roundtrip_node.log'
+    print(f'ros round trip: starting {" ".join(command[:1])} in ROS_DOMAIN_ID {domain_id}, '
+          f'{len(scene.obstacles)} obstacles, {goals} goals (node log: {log_path})', flush=True)
+    result: Dict[str, Any] = {'goals': goals, 'domain_id': domain_id, 'command': command,
+                              'plots': []}
+    with open(log_path, 'w') as log:
+        proc = subprocess.Popen(command, env=env, stdout=log, stderr=subprocess.STDOUT)
+        client = None
+        try:
+            client = _Client(domain_id)
+            c = client
+            up = c.spin_until(lambda: (c.goal_pub.get_subscription_count() > 0
+                                       and c.obstacle_pub.get_subscription_count() > 0
+                                       and c.path_sub.get_publisher_count() > 0
+                                       and c.status_sub.get_publisher_count() > 0),
+                              startup_timeout, proc)
+            if not up:
+                result['error'] = (f'the node did not come up within {startup_timeout:g} s '
+                                   f'(exit code {proc.poll()}); see {log_path}')
+                print(f'ros round trip: {result["error"]}', flush=True)
+                return result
+            c.obstacle_pub.publish(markers(scene))
+            # Probe: a goal on an obstacle centre must be GOAL_OCCUPIED once the markers
+            # arrived. Resend (new stamp) every 0.5 s until then.
+            probe = -1
+            ox, oy = float(scene.obstacles[0, 0]), float(scene.obstacles[0, 1])
+            deadline = time.monotonic() + startup_timeout
+            have_obstacles = False
+            while time.monotonic() < deadline and not have_obstacles:
+                key, _ = c.send_goal(ox, oy, probe)
+                c.spin_until(lambda: key in c.status, 0.5, proc)
+                have_obstacles = (key in c.status
+                                  and c.status[key][1].get('result') == 'GOAL_OCCUPIED')
+                probe -= 1
+            if not have_obstacles:
+                result['error'] = f'the node never reported the obstacles; see {log_path}'
+                print(f'ros round trip: {result["error"]}', flush=True)
+                return result
+            latency, status_latency, planning, overhead = [], [], [], []
+            answered = lost = correct = successes = 0
+            wrong: List[str] = []
+            last_print = time.monotonic()
+            for i, (x, y, reachable) in enumerate(targets):
+                key, t0 = c.send_goal(x, y, i)
+                ok = c.spin_until(lambda: key in c.paths and key in c.status, goal_timeout,
+                                  proc)
+                if not ok:
+                    lost += 1
+                    if proc.poll() is not None:
+                        break
+                    continue
+                answered += 1
+                t_path = c.paths[key][0]
+                t_status, values = c.status[key]
+                success = values.get('result') == 'SUCCESS'
+                successes += success
+                if success == reachable:
+                    correct += 1
+                else:
+                    wrong.append(f'goal ({x:.2f}, {y:.2f}): {values.get("result")}, '
+                                 f'reference says {"reachable" if reachable else "no path"}')
+                latency.append(1e3 * (t_path - t0))
+                status_latency.append(1e3 * (t_status - t0))
+                try:
+                    plan_ms = float(values.get('planning_time_ms', 'nan'))
+                except ValueError:
+                    plan_ms = math.nan
+                planning.append(plan_ms)
+                overhead.append(1e3 * (max(t_path, t_status) - t0) - plan_ms)
+                if time.monotonic() - last_print > 2.0 or i == len(targets) - 1:
+                    last_print = time.monotonic()
+                    print(f'  ros round trip: {i + 1}/{len(targets)}', flush=True)
+        finally:
+            if client is not None:
+                client.close()
+            result['returncode'] = _stop(proc)
+    lat, st_lat = stats(latency), stats(status_latency)
+    pl, ov = stats(planning), stats(overhead)
+    share = pl['median'] / stats(max(a, b) for a, b in zip(latency, status_latency))['median']
+    result.update({'answered': answered, 'lost': lost, 'correct': correct,
+                   'successes': successes, 'wrong': wrong, 'latency_ms': lat,
+                   'status_latency_ms': st_lat, 'planning_ms': pl, 'overhead_ms': ov,
+                   'node_share': share})
+    print(f'\nround trip over {answered} answered goals ({lost} lost, {successes} successes, '
+          f'{correct}/{answered} agree with the reference solver)')
+    print(table(['measure (ms)', 'median', 'p95', 'max'], [
+        ['goal -> optimized_path received', fmt(lat['median']), fmt(lat['p95']),
+         fmt(lat['max'])],
+        ['goal -> planning_status received', fmt(st_lat['median']), fmt(st_lat['p95']),
+         fmt(st_lat['max'])],
+        ['node planning_time_ms (its share)', fmt(pl['median']), fmt(pl['p95']),
+         fmt(pl['max'])],
+        ['rest: transport, messages, executors', fmt(ov['median']), fmt(ov['p95']),
+         fmt(ov['max'])],
+    ]))
+    print(f'planning is {100 * share:.1f} % of the median round trip; the node exited with '
+          f'code {result["returncode"]} after SIGINT')
+    for line in wrong[:10]:
+        print(f'  disagreement: {line}')
+
+    written: List[str] = []
+    if latency:
+        plt = pyplot()
+        fig, ax = plt.subplots(figsize=(7, 4))
+        hi = max(max(latency), 1e-3)
+        bins = np.linspace(0.0, hi * 1.05, 40)
+        ax.hist(latency, bins=bins, alpha=0.7, label='goal -> optimized_path')
+        ax.hist([p for p in planning if math.isfinite(p)], bins=bins, alpha=0.7,
+                label='planning_time_ms (node)')
+        ax.set_xlabel('ms')
+        ax.set_ylabel('goals')
+        ax.set_title(f'ROS round trip, {answered} goals, 25 obstacles')
+        ax.legend(fontsize=8)
+        save(fig, folder, 'ros_roundtrip.png', written)
+    result['plots'] = written
+    return result
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Command line entry: ``python bench/ros_roundtrip.py [--quick] [--goals N]``."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_common_arguments(parser)
+    parser.add_argument('--goals', type=int, default=None, help='goals to send (default 200)')
+    parser.add_argument('--domain-id', type=int, default=None,
+                        help='ROS domain (default: random in 1..101)')
+    args = parser.parse_args(argv)
+    result = run(goals=args.goals, quick=args.quick, out=args.out, domain_id=args.domain_id,
+                 seed=args.seed)
+    return 1 if 'error' in result else 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

@@ -1,0 +1,206 @@
+"""
+Run every benchmark in order and print the summary the README quotes (``make bench``).
+
+Order: speed, local minima, shortening, optimality, ROS round trip. The scene set is built once
+(seeded; 200 solvable random scenes per random group, 20 with ``--quick``) and the improved and
+classic plans are made once and shared by the local-minimum, shortening and optimality parts;
+the speed part times its own runs. The summary is printed at the end and written to
+``out/bench/summary.txt`` (and ``summary.json``) beside the plots. Times are from this run
+only: quote ratios measured in one run, never compare absolute times across runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import time
+import traceback
+from typing import Any, Callable, Dict, List, Optional, Sequence
+
+from common import add_common_arguments
+from common import fmt
+from common import out_dir
+from common import pct
+from common import random_count
+from common import table
+import local_minima
+import optimality
+import ros_roundtrip
+import scene_set
+import shortening
+import speed
+
+
+def _section(title: str) -> None:
+    print(f'\n{"=" * 78}\n{title}\n{"=" * 78}', flush=True)
+
+
+def _guard(name: str, fn: Callable[[], Dict[str, Any]], failed: List[str]) -> Dict[str, Any]:
+    """Run one benchmark; on an exception print it and go on with the next."""
+    try:
+        return fn()
+    except Exception:  # a broken part must not hide the others' figures
+        traceback.print_exc()
+        failed.append(name)
+        return {'error': traceback.format_exc(limit=1).strip().splitlines()[-1]}
+
+
+def summary_text(results: Dict[str, Dict[str, Any]], n_random: int, quick: bool) -> str:
+    """Format the final summary block from the parts' results."""
+    lines = [f'apf_dwa_planner benchmark summary ({"QUICK, not for quoting" if quick else "full"}'
+             f', {n_random} random scenes per group, {platform.python_version()}, '
+             f'{platform.machine()})']
+    sp = results.get('speed', {})
+    if 'error' not in sp and sp:
+        lines += [
+            '',
+            f'Speed (random 10 x 10 m, 5..25 obstacles r = 0.5 m, {sp["scenes"]} scenes, '
+            f'median of {sp["repeats"]} runs each):',
+            f'  improved + shortening: median {fmt(sp["improved_median_ms"])} ms, '
+            f'p95 {fmt(sp["improved_p95_ms"])} ms (targets 1 ms / 5 ms)',
+            f'  classic:               median {fmt(sp["classic_median_ms"])} ms, '
+            f'p95 {fmt(sp["classic_p95_ms"])} ms',
+            f'  improved / classic where both succeed ({sp["both_succeed"]} scenes): median '
+            f'{fmt(sp["ratio_median"], 2)}x, p95 {fmt(sp["ratio_p95"], 2)}x, ratio of sums '
+            f'{fmt(sp["ratio_of_sums"], 2)}x (target <= 1.2x); vs the classic walk without '
+            f'shortening {fmt(sp["ratio_walk_median"], 2)}x',
+            '  scaling (density 0.1 obstacles / m^2, improved + shortening, median ms; '
+            'us per step):',
+        ]
+        for r in sp['scaling']:
+            lines.append(f'    {r["n"]:>6} obstacles, {r["world_m"]:6.1f} m world: '
+                         f'{fmt(r["improved_ms"], 2):>9} ms, {fmt(r["us_per_step"], 1):>7} us'
+                         f'/step, {r["improved_ok"]}/{r["scenes"]} reached the goal')
+        lines.append(f'  1,000 obstacles in 100 x 100 m: {fmt(sp["ms_1000"], 2)} ms '
+                     f'(target <= 50 ms)')
+    lm = results.get('local_minima', {})
+    if lm and 'error' not in lm:
+        lines += ['', 'Local minima (success rate on solvable scenes; escapes per scene):']
+        lines.append(table(['group', 'scenes', 'classic', 'improved', 'escapes / scene'],
+                           [[r['group'], r['scenes'], pct(r['classic_success'], 1),
+                             pct(r['improved_success'], 1), f'{r["escapes_mean"]:.2f}']
+                            for r in lm['groups']]))
+        if lm['failures']:
+            lines.append('  improved failed on: ' + ', '.join(
+                f'{n} ({s})' for n, s, _ in lm['failures'][:12])
+                + (' ...' if len(lm['failures']) > 12 else ''))
+    sh = results.get('shortening', {})
+    if sh and 'error' not in sh:
+        lines += ['', 'Shortening (shortened / raw, median over all successful scenes):']
+        allg = sh['groups']['all']
+        lines.append('  ' + ', '.join(
+            f'{m} {pct(st["median"])} (p95 {pct(st["p95"])}, {fmt(sh["ms"][m], 2)} ms)'
+            for m, st in allg.items()))
+        lines.append(table(['scene', 'raw (m)', 'paper', 'farthest', 'optimal',
+                            'Hu et al. 2019', 'optimum (m)'], sh['paper_scenes']))
+    op = results.get('optimality', {})
+    if op and 'error' not in op:
+        allg = op['groups']['all']
+        lines += ['', 'Optimality (length / exact optimum with clearance = safety_margin, '
+                  'all scenes):']
+        lines.append(table(['path', 'median', 'p95', '<= 1.05', '<= 1.02'],
+                           [[k, fmt(st['median'], 4), fmt(st['p95'], 4),
+                             pct(st['within_5'], 1), pct(st['within_2'], 1)]
+                            for k, st in allg.items()]))
+        lines.append(f'  paper pass within 5 % at the median: '
+                     f'{"met" if op["paper_ok"] else "NOT met"}; best variant '
+                     f'({op["best_mode"]}) within 2 %: {"met" if op["best_ok"] else "NOT met"}')
+    rt = results.get('ros_roundtrip', {})
+    if rt:
+        lines.append('')
+        if 'error' in rt:
+            lines.append(f'ROS round trip: not measured: {rt["error"]}')
+        else:
+            lines += [
+                f'ROS round trip ({rt["answered"]} goals, 25 obstacles, node in another '
+                f'process; {rt["lost"]} lost, {rt["correct"]}/{rt["answered"]} agree with the '
+                f'reference):',
+                f'  goal -> optimized_path: median {fmt(rt["latency_ms"]["median"], 2)} ms, '
+                f'p95 {fmt(rt["latency_ms"]["p95"], 2)} ms',
+                f'  of which planning (planning_time_ms): median '
+                f'{fmt(rt["planning_ms"]["median"], 2)} ms, p95 '
+                f'{fmt(rt["planning_ms"]["p95"], 2)} ms; the rest (transport, messages, '
+                f'executors): median {fmt(rt["overhead_ms"]["median"], 2)} ms',
+            ]
+    return '\n'.join(lines)
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()
+                if not str(k).startswith('path_') and k not in ('raw_path', 'rows')}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if hasattr(value, 'tolist'):
+        return value.tolist()
+    return value
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Run all benchmarks; return 1 when one of them raised, else 0."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_common_arguments(parser)
+    parser.add_argument('--goals', type=int, default=None,
+                        help='goals of the ROS round trip (default 200, 20 with --quick)')
+    parser.add_argument('--skip-ros', action='store_true', help='skip the ROS round trip')
+    args = parser.parse_args(argv)
+    t0 = time.monotonic()
+    folder = out_dir(args.out)
+    n_random = random_count(args)
+    failed: List[str] = []
+    results: Dict[str, Dict[str, Any]] = {}
+
+    _section(f'scene set: built-in scenes + {n_random} solvable random scenes per group')
+    scenes = scene_set.build(n_random=n_random, seed=args.seed)
+    print(scene_set.describe(scenes))
+
+    _section('a. speed (issue 2)')
+    results['speed'] = _guard('speed', lambda: speed.run(
+        scenes, quick=args.quick, out=folder, seed=args.seed), failed)
+
+    _section('b. local minima')
+    improved = scene_set.plan_all(scenes, 'improved', label='planning improved')
+    classic = scene_set.plan_all(scenes, 'classic', label='planning classic')
+    results['local_minima'] = _guard('local_minima', lambda: local_minima.run(
+        scenes, out=folder, improved=improved, classic=classic), failed)
+
+    _section('c. shortening')
+    results['shortening'] = _guard('shortening', lambda: shortening.run(
+        scenes, out=folder, improved=improved), failed)
+
+    _section('d. optimality')
+    rows = results['shortening'].get('rows')
+    results['optimality'] = _guard('optimality', lambda: optimality.run(
+        scenes, out=folder, improved=improved, rows=rows), failed)
+
+    if not args.skip_ros:
+        _section('e. ROS round trip')
+        results['ros_roundtrip'] = _guard('ros_roundtrip', lambda: ros_roundtrip.run(
+            goals=args.goals, quick=args.quick, out=folder, seed=args.seed), failed)
+        if 'error' in results['ros_roundtrip'] and 'ros_roundtrip' not in failed:
+            failed.append('ros_roundtrip')
+
+    text = summary_text(results, n_random, args.quick)
+    _section('SUMMARY')
+    print(text)
+    (folder / 'summary.txt').write_text(text + '\n')
+    (folder / 'summary.json').write_text(json.dumps(_jsonable(results), indent=1) + '\n')
+    plots = [p for r in results.values() for p in r.get('plots', [])]
+    print(f'\nplots ({len(plots)}) in {folder}:')
+    for p in plots:
+        print(f'  {p}')
+    print(f'summary: {folder / "summary.txt"} and summary.json; cProfile: '
+          f'{folder / "profile.txt"}')
+    print(f'total {time.monotonic() - t0:.0f} s')
+    if failed:
+        print(f'FAILED parts: {", ".join(failed)}')
+        return 1
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
