@@ -18,6 +18,9 @@ FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 PointLike = Union[Sequence[float], FloatArray]
 
+MAX_COORDINATE = 1e9
+"""Largest coordinate or radius magnitude in m; beyond it distances could overflow."""
+
 EMPTY_OBSTACLES: FloatArray = np.zeros((0, 3))
 EMPTY_OBSTACLES.setflags(write=False)
 
@@ -46,12 +49,15 @@ def as_point(value: Any, name: str) -> FloatArray:
     """
     try:
         point = np.asarray(value, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ValueError(f'{name} must be two numbers (x, y), got {value!r}')
     if point.shape != (2,):
         raise ValueError(f'{name} must be two numbers (x, y), got {point.size} values')
     if not np.all(np.isfinite(point)):
         raise ValueError(f'{name} must be finite, got ({point[0]:g}, {point[1]:g})')
+    if np.any(np.abs(point) > MAX_COORDINATE):
+        raise ValueError(f'{name} must lie within +-{MAX_COORDINATE:g} m, got '
+                         f'({point[0]:g}, {point[1]:g})')
     return point
 
 
@@ -80,7 +86,7 @@ def as_obstacles(obstacles: Any) -> FloatArray:
         return EMPTY_OBSTACLES
     try:
         array = np.array(obstacles, dtype=np.float64)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise ValueError('obstacles must be rows of three numbers (x, y, r)')
     if array.size == 0:
         return EMPTY_OBSTACLES
@@ -94,6 +100,11 @@ def as_obstacles(obstacles: Any) -> FloatArray:
     if not positive.all():
         i = int(np.flatnonzero(~positive)[0])
         raise ValueError(f'obstacle {i} must have a radius > 0 m, got r = {array[i, 2]:g}')
+    large = np.abs(array).max(axis=1) > MAX_COORDINATE
+    if large.any():
+        i = int(np.flatnonzero(large)[0])
+        raise ValueError(f'obstacle {i} must lie within +-{MAX_COORDINATE:g} m, got '
+                         f'{tuple(array[i].tolist())}')
     array.setflags(write=False)
     return array
 
@@ -185,8 +196,13 @@ def segment_rectangle_distance(start: FloatArray, end: FloatArray, centres: Floa
     delta = b - a
     length = np.abs(delta)                                      # |T_i T_{i+k}|
     # exp(-i theta_1); a zero-length segment keeps theta_1 = 0.
-    rotation = np.conj(delta) / np.where(length > 0.0, length, 1.0)
-    rotation = np.where(length > 0.0, rotation, 1.0)
+    # Scale by the larger component first so that even a subnormal delta has a direction.
+    scale = np.maximum(np.abs(delta.real), np.abs(delta.imag))
+    nonzero = scale > 0.0
+    safe = np.where(nonzero, scale, 1.0)
+    ux, uy = delta.real / safe, delta.imag / safe
+    norm = np.where(nonzero, np.hypot(ux, uy), 1.0)
+    rotation = np.where(nonzero, (ux - 1j * uy) / norm, 1.0)
     local = (p[None, :] - mid[:, None]) * rotation[:, None]     # eq. (9): OP rotated
     x_obs = np.abs(local.real)                                  # eq. (10)
     y_obs = np.abs(local.imag)

@@ -194,6 +194,7 @@ class _Walk:
                  config: PlannerConfig, improved: bool) -> None:
         self.config = config
         self.improved = improved
+        self.obstacles = obstacles
         self.goal = complex(goal[0], goal[1])
         self.step = config.step_size
         self.half_step = 0.5 * config.step_size
@@ -262,11 +263,18 @@ class _Walk:
         if q == self.goal:
             return True
         self._update_near()
-        surface = math.inf
-        if len(self.near.radii):
-            surface = (np.abs(self.near.centres - self.goal) - self.near.radii).min()
-        if not self._segment_clear(q, self.goal, surface):
-            return False
+        if abs(self.goal - q) > self.step:
+            # The neighbour list covers only a step around the robot; a longer final segment
+            # (goal_tolerance > step_size) is tested against every obstacle.
+            a, b = np.array([q.real, q.imag]), np.array([self.goal.real, self.goal.imag])
+            if not segments_clear(a, b, self.obstacles, self.margin)[0]:
+                return False
+        else:
+            surface = math.inf
+            if len(self.near.radii):
+                surface = (np.abs(self.near.centres - self.goal) - self.near.radii).min()
+            if not self._segment_clear(q, self.goal, surface):
+                return False
         self.append(self.goal)
         return True
 
@@ -442,7 +450,7 @@ def plan(start: Any, goal: Any, obstacles: Any = (), config: Optional[PlannerCon
         return _failure(PlanStatus.INVALID_INPUT,
                         f'config must be a PlannerConfig, got {type(config).__name__}',
                         str(method), t0)
-    if method not in METHODS:
+    if not isinstance(method, str) or method not in METHODS:
         return _failure(PlanStatus.INVALID_INPUT,
                         f'method must be one of {", ".join(METHODS)}, got {method!r}',
                         str(method), t0)
