@@ -42,8 +42,6 @@ import sys
 import time
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
-import numpy as np
-
 from apf_dwa_planner.core import CORE_PARAMETERS
 from apf_dwa_planner.core import plan
 from apf_dwa_planner.core import PlannerConfig
@@ -51,6 +49,7 @@ from apf_dwa_planner.core import PlanResult
 from apf_dwa_planner.core.scenes import BUILTIN_SCENES
 from apf_dwa_planner.core.scenes import Scene
 from apf_dwa_planner.scene_io import scene_config
+import numpy as np
 
 NODE_NAME = 'apf_dwa_planner'
 """Name of the planner node the demo talks to."""

@@ -19,9 +19,8 @@ from pathlib import Path
 import textwrap
 from typing import Any, Callable, Optional, Sequence, Tuple, Union
 
-import numpy as np
-
 from apf_dwa_planner.core import PlanResult
+import numpy as np
 
 CLASSIC_COLOUR = '#1f4fd6'
 """Classic APF path (blue, like the paper)."""

@@ -30,11 +30,10 @@ import math
 from pathlib import Path
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
-import numpy as np
-
 from apf_dwa_planner.core import CORE_PARAMETERS
 from apf_dwa_planner.core import PlannerConfig
 from apf_dwa_planner.core.scenes import Scene
+import numpy as np
 
 SCENE_SUFFIXES: Tuple[str, ...] = ('.yaml', '.yml', '.json')
 """File suffixes understood by :func:`read_scene_file` and :func:`save_scene`."""

@@ -6,13 +6,12 @@ from pathlib import Path
 import subprocess
 import sys
 
-import numpy as np
-import pytest
-
 from apf_dwa_planner.cli import main
 from apf_dwa_planner.cli import parse_value
 from apf_dwa_planner.cli import UsageError
 from apf_dwa_planner.core.scenes import BUILTIN_SCENES
+import numpy as np
+import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 PNG_MAGIC = b'\x89PNG\r\n\x1a\n'

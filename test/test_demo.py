@@ -6,10 +6,9 @@ import re
 import subprocess
 import sys
 
+from apf_dwa_planner.demo import main
 from matplotlib.image import imread
 import pytest
-
-from apf_dwa_planner.demo import main
 
 REPO = Path(__file__).resolve().parents[1]
 PNG_MAGIC = b'\x89PNG\r\n\x1a\n'

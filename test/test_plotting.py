@@ -5,10 +5,6 @@ import math
 import subprocess
 import sys
 
-from matplotlib.image import imread
-import numpy as np
-import pytest
-
 from apf_dwa_planner.core import plan
 from apf_dwa_planner.core import PlannerConfig
 from apf_dwa_planner.core.scenes import BUILTIN_SCENES
@@ -22,6 +18,9 @@ from apf_dwa_planner.plotting import scene_figure
 from apf_dwa_planner.plotting import SHORTENED_COLOUR
 from apf_dwa_planner.plotting import summary_figure
 from apf_dwa_planner.plotting import SummaryRow
+from matplotlib.image import imread
+import numpy as np
+import pytest
 
 PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
 

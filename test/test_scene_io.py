@@ -3,9 +3,6 @@
 import json
 from pathlib import Path
 
-import numpy as np
-import pytest
-
 from apf_dwa_planner.core import PlannerConfig
 from apf_dwa_planner.core.scenes import BUILTIN_SCENES
 from apf_dwa_planner.core.scenes import Scene
@@ -15,6 +12,8 @@ from apf_dwa_planner.scene_io import scene_config
 from apf_dwa_planner.scene_io import scene_from_mapping
 from apf_dwa_planner.scene_io import scene_to_mapping
 from apf_dwa_planner.scene_io import SceneFileError
+import numpy as np
+import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 
