@@ -15,6 +15,7 @@ import numpy as np
 import numpy.typing as npt
 
 FloatArray = npt.NDArray[np.float64]
+ComplexArray = npt.NDArray[np.complex128]
 BoolArray = npt.NDArray[np.bool_]
 PointLike = Union[Sequence[float], FloatArray]
 
@@ -189,13 +190,35 @@ def segment_rectangle_distance(start: FloatArray, end: FloatArray, centres: Floa
     start = np.asarray(start, dtype=np.float64).reshape(-1, 2)
     end = np.asarray(end, dtype=np.float64).reshape(-1, 2)
     # Points as complex numbers x + iy: multiplying by exp(-i theta_1) is the rotation.
-    a = start[:, 0] + 1j * start[:, 1]
-    b = end[:, 0] + 1j * end[:, 1]
-    p = centres[:, 0] + 1j * centres[:, 1]
-    mid = 0.5 * (a + b)                                         # eq. (7), point O
-    delta = b - a
-    length = np.abs(delta)                                      # |T_i T_{i+k}|
-    # exp(-i theta_1); a zero-length segment keeps theta_1 = 0.
+    mid, rotation, half_length = rectangle_frames(start[:, 0] + 1j * start[:, 1],
+                                                  end[:, 0] + 1j * end[:, 1])
+    return rectangle_distance_in_frames(centres[:, 0] + 1j * centres[:, 1], mid, rotation,
+                                        half_length, half_width)
+
+
+def rectangle_frames(start: ComplexArray, end: ComplexArray
+                     ) -> Tuple[ComplexArray, ComplexArray, FloatArray]:
+    """
+    Frame of the rectangle around each segment: midpoint, rotation and half-length.
+
+    Parameters
+    ----------
+    start, end : ndarray of complex, shape (S,)
+        Segment end points T_i and T_{i+k} as ``x + 1j * y`` in m.
+
+    Returns
+    -------
+    mid : ndarray of complex, shape (S,)
+        Midpoint O of eq. (7).
+    rotation : ndarray of complex, shape (S,)
+        ``exp(-1j * theta_1)``, the clockwise rotation by the segment angle (eq. 9); 1 for a
+        zero-length segment.
+    half_length : ndarray, shape (S,)
+        ``|O T_{i+k}|`` = X_A of eq. (8), in m.
+
+    """
+    mid = 0.5 * (start + end)                                   # eq. (7), point O
+    delta = end - start
     # Scale by the larger component first so that even a subnormal delta has a direction.
     scale = np.maximum(np.abs(delta.real), np.abs(delta.imag))
     nonzero = scale > 0.0
@@ -203,11 +226,34 @@ def segment_rectangle_distance(start: FloatArray, end: FloatArray, centres: Floa
     ux, uy = delta.real / safe, delta.imag / safe
     norm = np.where(nonzero, np.hypot(ux, uy), 1.0)
     rotation = np.where(nonzero, (ux - 1j * uy) / norm, 1.0)
-    local = (p[None, :] - mid[:, None]) * rotation[:, None]     # eq. (9): OP rotated
-    x_obs = np.abs(local.real)                                  # eq. (10)
+    return mid, rotation, 0.5 * np.abs(delta)
+
+
+def rectangle_distance_in_frames(centres: ComplexArray, mid: ComplexArray,
+                                 rotation: ComplexArray, half_length: FloatArray,
+                                 half_width: float) -> FloatArray:
+    """
+    Distance d of eqs. (9)-(14) from obstacle centres to rectangles given by their frames.
+
+    Parameters
+    ----------
+    centres : ndarray of complex, shape (N,)
+        Obstacle centres P as ``x + 1j * y`` in m.
+    mid, rotation, half_length : ndarray, shape (S,)
+        Rectangle frames from :func:`rectangle_frames`.
+    half_width : float
+        Y_A = |T_{i+k} A| of eq. (8) in m.
+
+    Returns
+    -------
+    ndarray, shape (S, N)
+        Distance in m; 0 inside the rectangle.
+
+    """
+    local = (centres[None, :] - mid[:, None]) * rotation[:, None]   # eq. (9): OP rotated
+    x_obs = np.abs(local.real)                                      # eq. (10)
     y_obs = np.abs(local.imag)
-    x_a = 0.5 * length[:, None]                                 # eq. (8)
-    dx = np.maximum(x_obs - x_a, 0.0)                           # eqs. (11)-(14)
+    dx = np.maximum(x_obs - half_length[:, None], 0.0)              # eqs. (11)-(14)
     dy = np.maximum(y_obs - half_width, 0.0)
     return np.hypot(dx, dy)
 

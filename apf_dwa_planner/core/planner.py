@@ -72,6 +72,8 @@ from apf_dwa_planner.core.geometry import FloatArray
 from apf_dwa_planner.core.geometry import format_point
 from apf_dwa_planner.core.geometry import in_bounds
 from apf_dwa_planner.core.geometry import path_length
+from apf_dwa_planner.core.geometry import rectangle_distance_in_frames
+from apf_dwa_planner.core.geometry import rectangle_frames
 from apf_dwa_planner.core.geometry import segments_clear
 from apf_dwa_planner.core.result import Escape
 from apf_dwa_planner.core.result import PlanResult
@@ -213,6 +215,8 @@ class _Walk:
         self.near = _NeighbourList(obstacles, reach, skin=max(10.0 * self.step, 0.5))
         directions = candidate_directions(config.num_candidates)
         self.offsets = self.step * (directions[:, 0] + 1j * directions[:, 1])
+        self.frame_mid, self.frame_rotation, self.frame_half_length = rectangle_frames(
+            np.zeros_like(self.offsets), self.offsets)
         self.escapes: List[Escape] = []
         # Path indices of the forward steps (APF and escape) not yet backed out of: the
         # depth-first stack of the escape. Backtracking pops it.
@@ -386,9 +390,11 @@ class _Walk:
         # Rectangle test of Section IV only where the clearance alone does not settle it.
         unsure = np.flatnonzero(feasible & (surface < self.margin + self.step))
         if len(unsure):
-            ends = np.stack([candidates[unsure].real, candidates[unsure].imag], axis=1)
-            feasible[unsure] = segments_clear(np.array([q.real, q.imag]), ends, obstacles,
-                                              self.margin)
+            # Every candidate segment has length step_size: its frame is fixed up to q.
+            d = rectangle_distance_in_frames(centres, q + self.frame_mid[unsure],
+                                             self.frame_rotation[unsure],
+                                             self.frame_half_length[unsure], self.margin)
+            feasible[unsure] = ~(d < radii).any(axis=1)
         # Tabu: never closer than step_size to an earlier path point.
         visited = self.buffer[:self.count]
         visited = visited[np.abs(visited - q) < self.step + self.tabu]
