@@ -171,9 +171,9 @@ def test_escape_steps_are_the_best_candidates(name):
 
     At each escape step the 360 candidates on the circle of radius step_size are scored by
     an independent implementation; feasible means a clearance >= safety_margin, inside the
-    world, a segment passing the rectangle test and not within step_size of an earlier path
-    point (the documented tabu). Steps back onto an earlier point (the documented
-    backtracking out of a dead end) and the final step onto the goal are skipped.
+    world, a segment passing the rectangle test and not within step_size of a point an
+    escape has stood on so far (the documented tabu). Steps back onto an earlier point (the
+    documented backtracking out of a dead end) and the final step onto the goal are skipped.
     """
     scene = BUILTIN_SCENES[name]
     config = PlannerConfig(world_bounds=scene.world_bounds)
@@ -192,13 +192,16 @@ def test_escape_steps_are_the_best_candidates(name):
             earlier = raw[:k + 1]
             if np.any(np.all(earlier == raw[k + 1], axis=1)):
                 continue                      # a step back out of a dead end
+            stood = [j for e in result.escapes if e.start_index <= k
+                     for j in range(e.start_index, min(e.end_index, k) + 1)]
+            explored = raw[stood]
             q = raw[k]
             candidates = q + circle
             clearance = np.min(np.hypot(candidates[:, None, 0] - obstacles[:, 0],
                                         candidates[:, None, 1] - obstacles[:, 1])
                                - obstacles[:, 2], axis=1)
-            gap = np.min(np.hypot(candidates[:, None, 0] - earlier[:, 0],
-                                  candidates[:, None, 1] - earlier[:, 1]), axis=1)
+            gap = np.min(np.hypot(candidates[:, None, 0] - explored[:, 0],
+                                  candidates[:, None, 1] - explored[:, 1]), axis=1)
             inside = ((candidates[:, 0] >= xmin) & (candidates[:, 0] <= xmax)
                       & (candidates[:, 1] >= ymin) & (candidates[:, 1] <= ymax))
             feasible = ((clearance >= config.safety_margin) & inside

@@ -20,15 +20,18 @@ Local minimum
     around an equilibrium).
 End of an escape
     The escape ends, and APF resumes, once the robot stands where the total potential
-    U = U_att + U_rep is lower than at the local minimum. Gradient descent never climbs, so
-    APF from there cannot slide back into the basin of that minimum; in practice this is the
-    point where the escape has rounded the obstacles that made the well.
+    U = U_att + U_rep is lower than at the local minimum: in practice where the escape has
+    rounded the obstacles that made the well. Continuous gradient descent never climbs back to
+    the minimum; a fixed step can overshoot, and if APF does slide back, the oscillation test
+    fires and a new escape starts on new ground.
 Not walking back into the well
-    An escape candidate is infeasible when it lies closer than ``step_size`` to any earlier
-    path point (a tabu set over the whole path), within ``safety_margin`` of an obstacle
-    surface, outside the world rectangle, or when its segment fails the rectangle test. When
-    APF leads back into the well, the oscillation test fires again and the next escape must
-    find new ground.
+    An escape candidate is infeasible when it lies closer than ``step_size`` to a point that an
+    escape has stood on (a tabu set over all escapes of the plan), within ``safety_margin`` of
+    an obstacle surface, outside the world rectangle, or when its segment fails the rectangle
+    test. Points of APF descents are not tabu: a trail of points ``step_size`` apart with a
+    tabu radius of ``step_size`` would be a wall, and the approach path could cut off the way
+    round the obstacles. When APF leads back into a well, the oscillation test fires again
+    and the next escape must find new ground.
 Dead ends
     The escape is a depth-first search guided by G: when no candidate is feasible, the robot
     steps back one point along its path (the step back is part of the raw path) and scores
@@ -37,9 +40,11 @@ Dead ends
     nothing left to explore, so a passage wider than the safety margin that the tabu spacing
     can reach is found within ``max_iterations``.
 Termination
-    The walk ends on reaching the goal (success), on ``max_iterations`` steps or when no
-    escape candidate is feasible (``NO_VALID_PATH``), or after ``timeout`` seconds
-    (``TIMEOUT``). Nothing but a path that ends exactly on the goal is a success.
+    The walk ends on reaching the goal (success), after ``max_iterations`` steps or when the
+    escape has backed up to the start with nothing left (``NO_VALID_PATH``), or after
+    ``timeout`` seconds (``TIMEOUT``). ``timeout`` bounds the whole call, shortening included:
+    a shortening that would finish late is a ``TIMEOUT`` too. Nothing but a path that ends
+    exactly on the goal is a success.
 Arrival
     When the goal is within ``goal_tolerance`` and the straight segment to it passes the
     rectangle test, the goal itself is appended as the last point.
@@ -78,6 +83,7 @@ from apf_dwa_planner.core.geometry import segments_clear
 from apf_dwa_planner.core.result import Escape
 from apf_dwa_planner.core.result import PlanResult
 from apf_dwa_planner.core.result import PlanStatus
+from apf_dwa_planner.core.shortening import DeadlineExceeded
 from apf_dwa_planner.core.shortening import shorten_path
 import numpy as np
 
@@ -221,6 +227,8 @@ class _Walk:
         # Path indices of the forward steps (APF and escape) not yet backed out of: the
         # depth-first stack of the escape. Backtracking pops it.
         self.trail: List[int] = [0]
+        # Which path points an escape has stood on: the tabu set of the escape.
+        self.explored = np.zeros(len(self.buffer), dtype=bool)
         # Centre distances from the current point to the near obstacles, reused by the
         # force once a step has been accepted (None when not known).
         self._centre_dist: Optional[FloatArray] = None
@@ -234,6 +242,7 @@ class _Walk:
         """Add ``point`` to the path and move there."""
         if self.count == len(self.buffer):
             self.buffer = np.concatenate([self.buffer, np.empty_like(self.buffer)])
+            self.explored = np.concatenate([self.explored, np.zeros_like(self.explored)])
         self.buffer[self.count] = point
         self.count += 1
         self.q = point
@@ -395,8 +404,9 @@ class _Walk:
                                              self.frame_rotation[unsure],
                                              self.frame_half_length[unsure], self.margin)
             feasible[unsure] = ~(d < radii).any(axis=1)
-        # Tabu: never closer than step_size to an earlier path point.
-        visited = self.buffer[:self.count]
+        # Tabu: never closer than step_size to a point an escape has stood on.
+        self.explored[self.count - 1] = True
+        visited = self.buffer[:self.count][self.explored[:self.count]]
         visited = visited[np.abs(visited - q) < self.step + self.tabu]
         if len(visited):
             gap = visited[:, None] - candidates
@@ -408,6 +418,7 @@ class _Walk:
         score = evaluate_candidates(heading, surface, feasible, cfg.dist_max)
         self.append(complex(candidates[int(np.argmax(score))]))
         self.trail.append(self.count - 1)
+        self.explored[self.count - 1] = True
         return True
 
     def _backtrack(self) -> bool:
@@ -476,7 +487,14 @@ def plan(start: Any, goal: Any, obstacles: Any = (), config: Optional[PlannerCon
     raw = walk.path()
     if status is not PlanStatus.SUCCESS:
         return _failure(status, message, method, t0, raw, iterations, walk.escapes)
-    optimized = shorten_path(raw, obs, config.safety_margin, config.shortening)
+    try:
+        optimized = shorten_path(raw, obs, config.safety_margin, config.shortening,
+                                 deadline=t0 + config.timeout)
+    except DeadlineExceeded:
+        return _failure(PlanStatus.TIMEOUT,
+                        f'planning exceeded timeout = {config.timeout:g} s while shortening '
+                        f'({config.shortening}) a raw path of {len(raw)} points',
+                        method, t0, raw, iterations, walk.escapes)
     raw_length = path_length(raw)
     optimized_length = path_length(optimized)
     escaped = sum(1 for e in walk.escapes if e.escaped)

@@ -26,10 +26,22 @@ from apf_dwa_planner.core.config import SHORTENING_MODES
 from apf_dwa_planner.core.geometry import BoolArray
 from apf_dwa_planner.core.geometry import FloatArray
 from apf_dwa_planner.core.geometry import segments_clear
+import time
+from typing import Optional
+
 import numpy as np
 
 _FIRST_CHUNK = 64
 _LARGEST_CHUNK = 256
+
+
+class DeadlineExceeded(Exception):
+    """Raised when shortening runs past the deadline given to it."""
+
+
+def _check(deadline: Optional[float]) -> None:
+    if deadline is not None and time.perf_counter() > deadline:
+        raise DeadlineExceeded()
 
 
 def _near(obstacles: FloatArray, anchor: FloatArray, reach: float,
@@ -79,14 +91,15 @@ def _farthest_next(path: FloatArray, anchor: int, obstacles: FloatArray,
     return int(targets[visible[-1]]) if len(visible) else anchor + 1
 
 
-def _optimal_indices(path: FloatArray, obstacles: FloatArray,
-                     safety_margin: float) -> list[int]:
+def _optimal_indices(path: FloatArray, obstacles: FloatArray, safety_margin: float,
+                     deadline: Optional[float]) -> list[int]:
     """Shortest subsequence of accepted shortcuts, by dynamic programming."""
     n = len(path)
     cost = np.full(n, np.inf)
     parent = np.zeros(n, dtype=np.int64)
     cost[0] = 0.0
     for i in range(n - 1):
+        _check(deadline)
         targets = np.arange(i + 1, n)
         clear = _clear_from(path, i, targets, obstacles, safety_margin)
         clear[0] = True                    # consecutive points: checked while planning
@@ -102,7 +115,7 @@ def _optimal_indices(path: FloatArray, obstacles: FloatArray,
 
 
 def shortcut_indices(path: FloatArray, obstacles: FloatArray, safety_margin: float,
-                     mode: str = 'paper') -> list[int]:
+                     mode: str = 'paper', deadline: Optional[float] = None) -> list[int]:
     """
     Return the indices of the raw points kept by the shortening pass (Section IV, Fig. 6).
 
@@ -117,6 +130,8 @@ def shortcut_indices(path: FloatArray, obstacles: FloatArray, safety_margin: flo
         Rectangle half-width |AT_{i+k}| in m (0.2 in the paper).
     mode : {'paper', 'farthest', 'optimal'}
         Shortening strategy (see the module docstring).
+    deadline : float, optional
+        :func:`time.perf_counter` value after which to stop with :class:`DeadlineExceeded`.
 
     Returns
     -------
@@ -132,16 +147,17 @@ def shortcut_indices(path: FloatArray, obstacles: FloatArray, safety_margin: flo
     if n <= 2:
         return list(range(n))
     if mode == 'optimal':
-        return _optimal_indices(path, obstacles, safety_margin)
+        return _optimal_indices(path, obstacles, safety_margin, deadline)
     step = _paper_next if mode == 'paper' else _farthest_next
     indices = [0]
     while indices[-1] < n - 1:
+        _check(deadline)
         indices.append(step(path, indices[-1], obstacles, safety_margin))
     return indices
 
 
 def shorten_path(path: FloatArray, obstacles: FloatArray, safety_margin: float,
-                 mode: str = 'paper') -> FloatArray:
+                 mode: str = 'paper', deadline: Optional[float] = None) -> FloatArray:
     """
     Shorten a path by connecting its points with accepted shortcuts (Section IV).
 
@@ -155,6 +171,8 @@ def shorten_path(path: FloatArray, obstacles: FloatArray, safety_margin: float,
         Rectangle half-width in m.
     mode : {'paper', 'farthest', 'optimal'}
         Shortening strategy.
+    deadline : float, optional
+        :func:`time.perf_counter` value after which to stop with :class:`DeadlineExceeded`.
 
     Returns
     -------
@@ -163,4 +181,4 @@ def shorten_path(path: FloatArray, obstacles: FloatArray, safety_margin: float,
 
     """
     path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
-    return path[shortcut_indices(path, obstacles, safety_margin, mode)]
+    return path[shortcut_indices(path, obstacles, safety_margin, mode, deadline)]
