@@ -22,13 +22,13 @@ Modes
 
 from __future__ import annotations
 
+import time
+from typing import Optional
+
 from apf_dwa_planner.core.config import SHORTENING_MODES
 from apf_dwa_planner.core.geometry import BoolArray
 from apf_dwa_planner.core.geometry import FloatArray
 from apf_dwa_planner.core.geometry import segments_clear
-import time
-from typing import Optional
-
 import numpy as np
 
 _FIRST_CHUNK = 64
