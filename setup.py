@@ -19,7 +19,7 @@ setup(
         ('share/' + package_name + '/apf_dwa_msgs_notes',
          [path for path in glob('apf_dwa_msgs_notes/*') if os.path.isfile(path)]),
     ],
-    install_requires=['setuptools', 'numpy'],
+    install_requires=['setuptools', 'numpy', 'pyyaml'],
     extras_require={
         'plot': ['matplotlib'],
         'test': ['pytest', 'hypothesis', 'pyyaml'],

@@ -464,23 +464,63 @@ def test_inputs_are_not_modified():
         np.testing.assert_array_equal(array, copy)
 
 
-# --- CORE BUGS found by these tests (fail until the core is fixed) -------------------------
+# --- Regressions of core bugs these tests found -------------------------------------------
 
 def test_large_goal_tolerance_arrival_segment_is_checked():
     """
-    CORE BUG: the arrival step skips obstacles far from the robot.
+    The arrival step tests the final segment against every obstacle, not only nearby ones.
 
-    With goal_tolerance = 5 m the robot steps straight from the start onto the goal 4.9 m
-    away, through the obstacle at (4, 0) of r = 0.3: try_arrive() tests the segment only
-    against the neighbour list around the robot (obstacles within about 3 m of it). A
-    SUCCESS must have every raw segment clear.
+    With goal_tolerance = 5 m the goal 4.9 m away is within reach at once, but the straight
+    segment crosses the obstacle at (4, 0) of r = 0.3: the plan must go round it (it used to
+    step straight through, testing only the neighbour list around the robot).
     """
     obstacles = [(4.0, 0.0, 0.3)]
     for tolerance in (5.0, 50.0):
         config = PlannerConfig(goal_tolerance=tolerance)
         result = plan((0.0, 0.0), (4.9, 0.0), obstacles, config)
-        if result.success:
-            assert_valid_success(result, (0.0, 0.0), (4.9, 0.0), obstacles, config)
+        assert result.status is PlanStatus.SUCCESS, result.message
+        assert_valid_success(result, (0.0, 0.0), (4.9, 0.0), obstacles, config)
+        assert len(result.raw_path) > 2
+
+
+def test_timeout_bounds_the_shortening(monkeypatch):
+    """A shortening that runs past ``timeout`` makes the plan a TIMEOUT, never a late SUCCESS."""
+    import apf_dwa_planner.core.shortening as shortening
+    config = PlannerConfig(shortening='optimal')
+    path = np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 0.0], [3.0, 1.0]])
+    with pytest.raises(shortening.DeadlineExceeded):
+        shortening.shorten_path(path, np.zeros((0, 3)), 0.2, 'optimal', deadline=0.0)
+    seen = []
+
+    def late(deadline):
+        seen.append(deadline)
+        raise shortening.DeadlineExceeded()
+
+    # The walk finishes in time; the shortening finds its deadline (t0 + timeout) passed.
+    monkeypatch.setattr(shortening, '_check', late)
+    result = plan((0.0, 0.0), (6.0, 0.0), [(3.0, 0.0, 0.5)], config)
+    assert seen and seen[0] is not None
+    assert_typed_failure(result, PlanStatus.TIMEOUT)
+    assert 'shortening (optimal)' in result.message
+    assert len(result.raw_path) > 2        # the explored walk is kept for display
+
+
+def test_walk_potential_matches_the_reference_fields():
+    """The planner's inlined potential (the escape-end test) equals eq. (1) + U_rep of forces."""
+    from apf_dwa_planner.core.forces import attractive_potential
+    from apf_dwa_planner.core.forces import repulsive_potential
+    from apf_dwa_planner.core.planner import _Walk
+    obstacles = np.array([[3.0, 0.5, 0.5], [5.0, -1.0, 0.7], [20.0, 20.0, 1.0]])
+    config = PlannerConfig()
+    goal = np.array([8.0, 0.0])
+    rng = np.random.default_rng(3)
+    for point in rng.uniform(-1.0, 9.0, (40, 2)):
+        if np.min(np.hypot(*(obstacles[:, :2] - point).T) - obstacles[:, 2]) <= 0.05:
+            continue
+        walk = _Walk(point, goal, obstacles, config, improved=True)
+        expected = (attractive_potential(point, goal, config.k_att, config.d_0)[0]
+                    + repulsive_potential(point, obstacles, config.k_rep, config.rho_0)[0])
+        assert walk.potential() == pytest.approx(expected, rel=1e-12, abs=1e-12)
 
 
 def test_huge_integer_coordinate_is_invalid_input():

@@ -323,12 +323,12 @@ def test_frame_mismatch_is_refused_and_clears_the_paths(h):
     assert "'odom'" in status.status[0].message and "'map'" in status.status[0].message
 
 
-def test_goal_at_the_start_gets_a_status(h):
+def test_goal_at_the_start_is_a_one_pose_plan(h):
     status = h.wait_status(h.send_goal(0.0, 0.0))
-    assert status_values(status)['result'] in ('SUCCESS', 'NO_VALID_PATH')
-    if status_values(status)['result'] == 'SUCCESS':
-        _, optimized = h.paths(status.header.stamp)
-        np.testing.assert_allclose(path_from_msg(optimized)[-1], (0.0, 0.0))
+    assert status_values(status)['result'] == 'SUCCESS', status.status[0].message
+    raw, optimized = h.paths(status.header.stamp)
+    for path in (raw, optimized):
+        np.testing.assert_allclose(path_from_msg(path), [(0.0, 0.0)])
 
 
 U_TRAP = get_scene('u_trap')

@@ -5,6 +5,12 @@ All functions take robot positions ``q`` of shape (K, 2) (or (2,)) and return on
 position; they are vectorised over positions and obstacles. Units: positions in m, gains as
 in :class:`~apf_dwa_planner.core.config.PlannerConfig`; forces are the negative gradients of
 the potentials (the paper's "force" per unit mass).
+
+These are the reference formulas, for field plots and analysis. The planner's walk
+(:mod:`apf_dwa_planner.core.planner`) evaluates the same formulas for a single point over its
+neighbour list with fewer numpy calls per step; the tests check that every APF step follows
+:func:`resultant_force` and that the escape-end potential equals the sum of
+:func:`attractive_potential` and :func:`repulsive_potential`.
 """
 
 from __future__ import annotations

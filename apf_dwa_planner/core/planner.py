@@ -123,6 +123,13 @@ class _NeighbourList:
         """
         Rebuild the list if ``q`` or a point ``step`` away could leave the skin.
 
+        Parameters
+        ----------
+        q : complex
+            Robot position ``x + 1j * y`` in m.
+        step : float
+            Largest distance in m from ``q`` at which points will be queried.
+
         Returns
         -------
         bool
