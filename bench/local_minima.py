@@ -10,16 +10,13 @@ success rates.
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence
 
 from apf_dwa_planner.core import PlanResult
-from common import add_common_arguments
 from common import out_dir
 from common import pct
 from common import pyplot
-from common import random_count
 from common import save
 from common import stats
 from common import table
@@ -131,12 +128,7 @@ def run(scenes: Optional[Sequence[BenchScene]] = None, quick: bool = False,
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Command line entry: ``python bench/local_minima.py [--quick] [--out DIR]``."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    add_common_arguments(parser)
-    args = parser.parse_args(argv)
-    scenes = scene_set.build(n_random=random_count(args), seed=args.seed)
-    run(scenes, quick=args.quick, out=args.out, seed=args.seed)
-    return 0
+    return scene_set.run_main(__doc__, run, argv)
 
 
 if __name__ == '__main__':

@@ -28,7 +28,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 from dataclasses import dataclass
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 from apf_dwa_planner.core import plan
 from apf_dwa_planner.core import PlannerConfig
@@ -237,6 +237,33 @@ def describe(scenes: Sequence[BenchScene]) -> str:
                      f'{np.median(opt):.2f}', f'{min(opt):.2f}..{max(opt):.2f}'])
     return table(['group', 'scenes', 'obstacles', 'optimum median (m)', 'optimum range (m)'],
                  rows)
+
+
+def run_main(doc: str, run: Callable[..., object], argv: Optional[Sequence[str]]) -> int:
+    """
+    Parse the common options, build the scene set and call ``run`` (a module's ``main``).
+
+    Parameters
+    ----------
+    doc : str
+        The module docstring; its first line is the help text.
+    run : callable
+        The module's ``run(scenes, quick=, out=, seed=)``.
+    argv : sequence of str, optional
+        Arguments without the program name.
+
+    Returns
+    -------
+    int
+        0.
+
+    """
+    parser = argparse.ArgumentParser(description=doc.strip().splitlines()[0])
+    add_common_arguments(parser)
+    args = parser.parse_args(argv)
+    scenes = build(n_random=random_count(args), seed=args.seed)
+    run(scenes, quick=args.quick, out=args.out, seed=args.seed)
+    return 0
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

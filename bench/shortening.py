@@ -12,7 +12,6 @@ digits.
 
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 import time
 from typing import Any, Dict, List, Optional, Sequence
@@ -21,12 +20,10 @@ from apf_dwa_planner.core import PlanResult
 from apf_dwa_planner.core import SHORTENING_MODES
 from apf_dwa_planner.core.geometry import path_length
 from apf_dwa_planner.core.shortening import shorten_path
-from common import add_common_arguments
 from common import fmt
 from common import out_dir
 from common import pct
 from common import pyplot
-from common import random_count
 from common import save
 from common import stats
 from common import table
@@ -206,12 +203,7 @@ def run(scenes: Optional[Sequence[BenchScene]] = None, quick: bool = False,
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Command line entry: ``python bench/shortening.py [--quick] [--out DIR]``."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    add_common_arguments(parser)
-    args = parser.parse_args(argv)
-    scenes = scene_set.build(n_random=random_count(args), seed=args.seed)
-    run(scenes, quick=args.quick, out=args.out, seed=args.seed)
-    return 0
+    return scene_set.run_main(__doc__, run, argv)
 
 
 if __name__ == '__main__':

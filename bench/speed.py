@@ -20,7 +20,6 @@ All times come from this run only; compare ratios, never absolute times across r
 
 from __future__ import annotations
 
-import argparse
 import cProfile
 import io
 import math
@@ -34,12 +33,10 @@ from apf_dwa_planner.core import PlannerConfig
 from apf_dwa_planner.core.scenes import random_scene
 from apf_dwa_planner.core.scenes import Scene
 from apf_dwa_planner.core.shortening import shorten_path
-from common import add_common_arguments
 from common import fmt
 from common import out_dir
 from common import Progress
 from common import pyplot
-from common import random_count
 from common import save
 from common import stats
 from common import table
@@ -334,12 +331,7 @@ def run(scenes: Optional[Sequence[BenchScene]] = None, quick: bool = False,
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Command line entry: ``python bench/speed.py [--quick] [--out DIR]``."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    add_common_arguments(parser)
-    args = parser.parse_args(argv)
-    scenes = scene_set.build(n_random=random_count(args), seed=args.seed)
-    run(scenes, quick=args.quick, out=args.out, seed=args.seed)
-    return 0
+    return scene_set.run_main(__doc__, run, argv)
 
 
 if __name__ == '__main__':
