@@ -17,8 +17,9 @@ semantics, applied in order within an array and across arrays:
 * An ``ADD`` of any other type is ignored and counted; if its key held a circle, that circle
   is removed, as RViz would replace the shape.
 * An ``ADD`` with a NaN or infinite position or scale, a zero or negative ``scale.x`` or
-  ``scale.y``, a frame other than the planning frame, or an unknown action is rejected and
-  counted; the previous state of its key is kept.
+  ``scale.y``, a centre or radius beyond the core's ``MAX_COORDINATE`` (1e9 m, which the
+  planner refuses), a frame other than the planning frame, or an unknown action is rejected
+  and counted; the previous state of its key is kept.
 * Only ``pose.position.x/y``, ``scale.x/y``, ``ns``, ``id``, ``type``, ``action`` and
   ``header.frame_id`` are read; orientation, ``lifetime`` and ``frame_locked`` are ignored
   (obstacles never expire).
@@ -31,6 +32,7 @@ from dataclasses import field
 import math
 from typing import Dict, Optional, Sequence, Set, Tuple
 
+from apf_dwa_planner.core.geometry import MAX_COORDINATE
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -94,7 +96,8 @@ def pose_problem(pose: Pose, name: str = 'goal') -> Optional[str]:
     """
     Return why a pose cannot be planned to, or ``None`` when it can.
 
-    Every position and orientation value must be finite. The orientation need not be
+    Every position and orientation value must be finite, and ``x`` and ``y`` within
+    +-``MAX_COORDINATE`` (1e9 m) as the core requires. The orientation need not be
     normalised (the planner is a 2-D point planner and reads only x and y); see
     :func:`orientation_note`.
 
@@ -115,6 +118,10 @@ def pose_problem(pose: Pose, name: str = 'goal') -> Optional[str]:
     position = (p.x, p.y, p.z)
     if not all(math.isfinite(v) for v in position):
         return f'{name} position must be finite, got ({p.x:g}, {p.y:g}, {p.z:g})'
+    if abs(p.x) > MAX_COORDINATE or abs(p.y) > MAX_COORDINATE:
+        # The core refuses such points; say so here rather than as a failed plan.
+        return (f'{name} position must lie within +-{MAX_COORDINATE:g} m, got '
+                f'({p.x:g}, {p.y:g})')
     orientation = (q.x, q.y, q.z, q.w)
     if not all(math.isfinite(v) for v in orientation):
         return (f'{name} orientation must be finite, got '
@@ -134,10 +141,11 @@ def quaternion_norm(q: Quaternion) -> float:
     Returns
     -------
     float
-        ``sqrt(x^2 + y^2 + z^2 + w^2)``.
+        ``sqrt(x^2 + y^2 + z^2 + w^2)``, computed without intermediate overflow or
+        underflow (``inf`` only when the norm itself exceeds the float range).
 
     """
-    return math.sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w)
+    return math.hypot(q.x, q.y, q.z, q.w)
 
 
 def orientation_note(q: Quaternion) -> Optional[str]:
@@ -199,7 +207,12 @@ def unit_quaternion(q: Quaternion) -> Optional[Quaternion]:
     norm = quaternion_norm(q)
     if norm < 1e-9:
         return None
-    return Quaternion(x=q.x / norm, y=q.y / norm, z=q.z / norm, w=q.w / norm)
+    # Divide by the largest component first: the norm of huge components can overflow
+    # (1e308 each), and dividing by an infinite norm would give a zero quaternion.
+    scale = max(abs(q.x), abs(q.y), abs(q.z), abs(q.w))
+    x, y, z, w = q.x / scale, q.y / scale, q.z / scale, q.w / scale
+    norm = math.hypot(x, y, z, w)
+    return Quaternion(x=x / norm, y=y / norm, z=z / norm, w=w / norm)
 
 
 def path_headings(path: FloatArray) -> FloatArray:
@@ -436,7 +449,12 @@ def marker_circle(marker: Marker, frame_id: str = '') -> Tuple[Optional[Circle],
         return None, f'{key} has a non-finite scale ({sx:g}, {sy:g})'
     if sx <= 0.0 or sy <= 0.0:
         return None, f'{key} needs scale.x and scale.y > 0 m, got ({sx:g}, {sy:g})'
-    return (float(x), float(y), 0.5 * float(max(sx, sy))), ''
+    r = 0.5 * float(max(sx, sy))
+    if max(abs(x), abs(y), r) > MAX_COORDINATE:
+        # One such circle would make the core refuse every plan (INVALID_INPUT).
+        return None, (f'{key} has a centre ({x:g}, {y:g}) or radius {r:g} beyond '
+                      f'+-{MAX_COORDINATE:g} m')
+    return (float(x), float(y), r), ''
 
 
 class MarkerStore:

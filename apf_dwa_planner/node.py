@@ -40,6 +40,9 @@ Choices where the requirements are silent (see ``apf_dwa_msgs_notes/README.md``)
   obstacles and a start that arrived with a goal are applied before it is planned.
 * Shutdown: SIGINT and SIGTERM end the process with exit code 0, also during a plan (an
   error raised because the context was shut down mid-callback counts as a clean exit).
+  Any other error raised in a callback (for example by rclpy's parameter service for a
+  request with an unknown parameter type) is logged as one error line and skipped: the
+  process keeps serving.
 * Goals: NaN or infinite values are refused (``INVALID_GOAL``); the orientation is not used
   for planning, so any finite quaternion is accepted: a non-normalised one is normalised for
   the last pose, a zero one makes the last pose face along the path, and the status message
@@ -69,7 +72,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
+import re
 import sys
+import traceback
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from apf_dwa_planner.conversions import MarkerStore
@@ -107,7 +112,11 @@ from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.logging import get_logger
+from rclpy.logging import get_logger_level
+from rclpy.logging import LoggingSeverity
+from rclpy.logging import set_logger_level
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy
@@ -605,6 +614,70 @@ class PlannerNode(Node):
         self.get_logger().warning(f'{trigger} {code}: {reason}')
 
 
+def _init_error_line(error: Exception) -> str:
+    """
+    Shorten rcl's error for a failed ``rclpy.init`` to one readable line.
+
+    Drops the C source locations (``, at /.../parse.c:435``) and, when the error names a
+    line of a params file, quotes that line, so the offending parameter is named.
+
+    Parameters
+    ----------
+    error : Exception
+        What ``rclpy.init`` raised.
+
+    Returns
+    -------
+    str
+        One line, for example ``failed to initialize rcl: Couldn't parse params file:
+        '--params-file bad.yaml'. Error: Sequence should be of same type. Value type
+        'string' do not belong at line_num 3 (line 3 of bad.yaml: start: [1.0, 'a'])``.
+
+    """
+    text = re.sub(r', at \S+:\d+', '', ' '.join(str(error).split()))
+    where = re.search(r"--params-file (.+?)'", text)
+    line = re.search(r'line(?:_num)? (\d+)', text)
+    if where is not None and line is not None:
+        try:
+            with open(where.group(1), encoding='utf-8', errors='replace') as stream:
+                lines = stream.read().splitlines()
+        except OSError:
+            lines = []
+        number = int(line.group(1))
+        if 1 <= number <= len(lines) and lines[number - 1].strip():
+            text += f' (line {number} of {where.group(1)}: {lines[number - 1].strip()})'
+    return text
+
+
+def _spin(node: Node) -> None:
+    """
+    Serve the node until shutdown; a failing callback is logged, and the node goes on.
+
+    ``rclpy.spin`` ends at the first exception a callback raises, which would take the
+    node down for a single malformed request that rclpy itself cannot handle (for
+    example a ``SetParameters`` request with an unknown ``ParameterValue.type``, which
+    raises in rclpy's parameter service). Here such an error is logged at ERROR with its
+    traceback, so that a bug stays visible, and the next callbacks are served. SIGINT, an
+    external shutdown, and any error after the context was shut down end the loop.
+    """
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    try:
+        while rclpy.ok():
+            try:
+                executor.spin_once()
+            except (KeyboardInterrupt, ExternalShutdownException):
+                raise
+            except Exception as error:
+                if not rclpy.ok():
+                    return
+                node.get_logger().error(
+                    f'a callback failed and was skipped: {type(error).__name__}: {error}\n'
+                    f'{traceback.format_exc()}')
+    finally:
+        executor.shutdown()
+
+
 def main(args: Optional[List[str]] = None) -> int:
     """
     Run the node until SIGINT or shutdown.
@@ -619,18 +692,25 @@ def main(args: Optional[List[str]] = None) -> int:
     int
         0 after a clean shutdown (SIGINT included), 1 when a parameter given at start-up is
         invalid (one error line names it, no traceback) or the ROS arguments cannot be
-        parsed.
+        parsed (one error line, quoting the params file line rcl complains about).
 
     """
+    # rcl logs its own "Failed to parse global arguments" line before rclpy.init raises;
+    # keep it quiet so that a bad params file gives exactly one error line (ours). Log
+    # levels given with --ros-args --log-level are applied by init and win.
+    set_logger_level('rcl', LoggingSeverity.FATAL)
     try:
         rclpy.init(args=args)
     except Exception as error:  # rclpy's RCLError (a private type): bad --ros-args or file
-        get_logger(NODE_NAME).fatal(f'cannot start: {error}')
+        get_logger(NODE_NAME).fatal(f'cannot start: {_init_error_line(error)}')
         return 1
+    finally:
+        if get_logger_level('rcl') == LoggingSeverity.FATAL:
+            set_logger_level('rcl', LoggingSeverity.UNSET)
     node = None
     try:
         node = PlannerNode()
-        rclpy.spin(node)
+        _spin(node)
     except ParameterError as error:
         get_logger(NODE_NAME).fatal(f'invalid parameter: {error}')
         return 1

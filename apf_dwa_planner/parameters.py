@@ -37,6 +37,7 @@ from apf_dwa_planner.core import CORE_PARAMETERS
 from apf_dwa_planner.core import METHODS
 from apf_dwa_planner.core import ParameterSpec
 from apf_dwa_planner.core import PlannerConfig
+from apf_dwa_planner.core.geometry import MAX_COORDINATE
 import numpy as np
 import numpy.typing as npt
 from rcl_interfaces.msg import FloatingPointRange
@@ -309,8 +310,9 @@ def value_problem(spec: ParameterSpec, value: Any) -> Optional[str]:
     Return why a single (coerced) value is not allowed, or ``None``.
 
     Applies the row's :meth:`ParameterSpec.check` and the node's per-parameter rules
-    (``start`` has two values, ``static_obstacles`` is a multiple of three with positive
-    radii, ``frame_id`` is not empty).
+    (arrays hold real numbers, not bools, bytes or strings; ``start`` has two values,
+    ``static_obstacles`` is a multiple of three with positive radii, both within the
+    core's +-``MAX_COORDINATE`` = 1e9 m; ``frame_id`` is not empty).
 
     Parameters
     ----------
@@ -327,13 +329,24 @@ def value_problem(spec: ParameterSpec, value: Any) -> Optional[str]:
     """
     if spec.kind in ('double', 'integer') and isinstance(value, (str, list, tuple)):
         return f'{spec.name} must be a {spec.kind}, got {_type_name(value)} {value!r}'
+    if spec.kind == 'double_array' and isinstance(value, (list, tuple)) and any(
+            isinstance(v, (bool, bytes, str)) for v in value):
+        # :func:`coerce` widens every list of real numbers to floats; what is left is a
+        # bool, byte or string array, which ``float()`` would otherwise quietly accept.
+        return (f'{spec.name} must be a list of numbers, got {_type_name(list(value))} '
+                f'{list(value)!r}')
     problem = spec.check(value)
     if problem is not None:
         return problem
     if spec.name == 'frame_id' and not value:
         return 'frame_id must not be empty'
-    if spec.name == 'start' and len(value) != 2:
-        return f'start must be two numbers [x, y] in m, got {len(value)} values {list(value)}'
+    if spec.name == 'start':
+        if len(value) != 2:
+            return (f'start must be two numbers [x, y] in m, got {len(value)} values '
+                    f'{list(value)}')
+        if max(abs(v) for v in value) > MAX_COORDINATE:
+            return (f'start must lie within +-{MAX_COORDINATE:g} m, got '
+                    f'[{value[0]:g}, {value[1]:g}]')
     if spec.name == 'static_obstacles':
         if len(value) % 3:
             return (f'static_obstacles must be a multiple of 3 numbers [x, y, r, ...], '
@@ -343,6 +356,9 @@ def value_problem(spec: ParameterSpec, value: Any) -> Optional[str]:
             if r <= 0.0:
                 return (f'static_obstacles: obstacle {i} at ({x:g}, {y:g}) needs a radius '
                         f'> 0 m, got {r:g}')
+            if max(abs(x), abs(y), r) > MAX_COORDINATE:
+                return (f'static_obstacles: obstacle {i} at ({x:g}, {y:g}) with r = {r:g} '
+                        f'lies beyond +-{MAX_COORDINATE:g} m')
     return None
 
 
