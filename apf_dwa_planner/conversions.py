@@ -43,6 +43,7 @@ from geometry_msgs.msg import Quaternion
 from nav_msgs.msg import Path
 import numpy as np
 import numpy.typing as npt
+from std_msgs.msg import ColorRGBA
 from std_msgs.msg import Header
 from visualization_msgs.msg import Marker
 from visualization_msgs.msg import MarkerArray
@@ -227,8 +228,10 @@ def path_headings(path: FloatArray) -> FloatArray:
     Returns
     -------
     ndarray, shape (N,)
-        Yaw in rad; the last point repeats the heading of the last non-zero segment, and a
-        path without any non-zero segment has heading 0.
+        Yaw in rad. A point followed by zero-length segments takes the heading of the next
+        non-zero segment; where none follows, that of the last non-zero segment. The last
+        point repeats the heading of the point before it, and a path without any non-zero
+        segment has heading 0.
 
     """
     n = len(path)
@@ -236,17 +239,19 @@ def path_headings(path: FloatArray) -> FloatArray:
     if n < 2:
         return headings
     delta = np.diff(path, axis=0)
-    yaw = np.arctan2(delta[:, 1], delta[:, 0])
     moving = np.hypot(delta[:, 0], delta[:, 1]) > 0.0
-    current = 0.0
-    # Walk backwards so a zero-length segment takes the heading of the next real one.
-    if moving.any():
-        current = float(yaw[np.flatnonzero(moving)[-1]])
-    for i in range(n - 2, -1, -1):
-        if moving[i]:
-            current = float(yaw[i])
-        headings[i] = current
-    headings[n - 1] = headings[n - 2]
+    if not moving.any():
+        return headings
+    yaw = np.arctan2(delta[:, 1], delta[:, 0])
+    segments = np.arange(n - 1)
+    # Index of the first moving segment at or after each segment (n - 1 where none is):
+    # a running minimum over the reversed indices of the moving segments.
+    following = np.where(moving, segments, n - 1)
+    following = np.minimum.accumulate(following[::-1])[::-1]
+    # Trailing zero-length segments keep the heading of the last moving one.
+    following[following == n - 1] = segments[moving][-1]
+    headings[:-1] = yaw[following]
+    headings[-1] = headings[-2]
     return headings
 
 
@@ -302,24 +307,6 @@ def path_from_msg(msg: Path) -> FloatArray:
 
     """
     return np.array([pose_xy(p.pose) for p in msg.poses], dtype=np.float64).reshape(-1, 2)
-
-
-def obstacles_from_flat(values: Sequence[float]) -> FloatArray:
-    """
-    Turn the ``static_obstacles`` parameter ``[x1, y1, r1, x2, ...]`` into circles.
-
-    Parameters
-    ----------
-    values : sequence of float
-        A multiple of three numbers; radii must be positive (checked by the parameters).
-
-    Returns
-    -------
-    ndarray, shape (N, 3)
-        Rows ``(x, y, r)`` in m.
-
-    """
-    return np.array(values, dtype=np.float64).reshape(-1, 3)
 
 
 def status_array(header: Header, ok: bool, result: str, message: str,
@@ -568,3 +555,64 @@ class MarkerStore:
         if update.changed or list(before) != list(circles):
             self._array = None
         return update
+
+
+def obstacles_to_markers(obstacles: npt.ArrayLike, frame_id: str, ns: str = 'obstacles',
+                         stamp: Optional[Time] = None, clear: bool = True,
+                         height: float = 1.0,
+                         color: Tuple[float, float, float, float] = (0.25, 0.25, 0.25, 1.0)
+                         ) -> MarkerArray:
+    """
+    Build the ``MarkerArray`` that describes circular obstacles: the inverse of the store.
+
+    Applying the result to an empty :class:`MarkerStore` in ``frame_id`` (or, with
+    ``clear``, to any store) leaves exactly these circles in it, in this order.
+
+    Parameters
+    ----------
+    obstacles : array_like, shape (N, 3)
+        Circles ``(x, y, r)`` in m; anything that reshapes to rows of three. The values are
+        copied as given, not checked: a receiver validates them (:func:`marker_circle`).
+    frame_id : str
+        ``header.frame_id`` of every marker.
+    ns : str
+        Namespace of the circle markers.
+    stamp : builtin_interfaces.msg.Time, optional
+        ``header.stamp`` of every marker; zero (unset) by default.
+    clear : bool
+        Start with a ``DELETEALL`` marker, so that the array replaces the whole obstacle
+        state (earlier markers of every namespace) instead of adding to it.
+    height : float
+        ``scale.z`` of the cylinders in m (display only; the planner is 2-D).
+    color : tuple of float
+        ``(r, g, b, a)`` in [0, 1] for display.
+
+    Returns
+    -------
+    visualization_msgs.msg.MarkerArray
+        The ``DELETEALL`` marker when ``clear``, then for circle ``i`` a ``CYLINDER`` with
+        action ``ADD``, ``id`` ``i``, centre ``(x, y, 0)``, identity orientation and
+        ``scale = (2 r, 2 r, height)``.
+
+    """
+    rows = np.asarray(obstacles, dtype=np.float64).reshape(-1, 3)
+    sec, nanosec = (stamp.sec, stamp.nanosec) if stamp is not None else (0, 0)
+    red, green, blue, alpha = (float(c) for c in color)
+
+    def header() -> Header:
+        # A fresh header (and colour) per marker: messages share assigned sub-messages.
+        return Header(frame_id=frame_id, stamp=Time(sec=sec, nanosec=nanosec))
+
+    markers = []
+    if clear:
+        markers.append(Marker(header=header(), action=Marker.DELETEALL))
+    for i, (x, y, r) in enumerate(rows.tolist()):
+        marker = Marker(header=header(), ns=ns, id=i, type=Marker.CYLINDER,
+                        action=Marker.ADD, color=ColorRGBA(r=red, g=green, b=blue, a=alpha))
+        marker.pose.position.x = x
+        marker.pose.position.y = y
+        marker.pose.orientation.w = 1.0
+        marker.scale.x = marker.scale.y = 2.0 * r
+        marker.scale.z = float(height)
+        markers.append(marker)
+    return MarkerArray(markers=markers)

@@ -596,31 +596,10 @@ class RosSession:
             Its obstacles (N, 3) become CYLINDER markers of diameter 2 r.
 
         """
-        from visualization_msgs.msg import Marker
-        from visualization_msgs.msg import MarkerArray
+        from apf_dwa_planner.conversions import obstacles_to_markers
 
-        array = MarkerArray()
-        clear = Marker()
-        clear.header.frame_id = self.frame_id
-        clear.action = Marker.DELETEALL
-        array.markers.append(clear)
-        stamp = self.node.get_clock().now().to_msg()
-        for i, (x, y, r) in enumerate(np.asarray(scene.obstacles).reshape(-1, 3)):
-            marker = Marker()
-            marker.header.frame_id = self.frame_id
-            marker.header.stamp = stamp
-            marker.ns = f'demo/{scene.name}'
-            marker.id = i
-            marker.type = Marker.CYLINDER
-            marker.action = Marker.ADD
-            marker.pose.position.x = float(x)
-            marker.pose.position.y = float(y)
-            marker.pose.orientation.w = 1.0
-            marker.scale.x = marker.scale.y = 2.0 * float(r)
-            marker.scale.z = 0.5
-            marker.color.r = marker.color.g = marker.color.b = 0.25
-            marker.color.a = 1.0
-            array.markers.append(marker)
+        array = obstacles_to_markers(scene.obstacles, self.frame_id, ns=f'demo/{scene.name}',
+                                     stamp=self.node.get_clock().now().to_msg(), height=0.5)
         self.marker_pub.publish(array)
         # A service round trip after publishing: the single-threaded node takes messages in
         # arrival order, so it has, in practice, stored the markers before it answers. The

@@ -27,6 +27,8 @@ import sys
 import time
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
+from apf_dwa_planner.conversions import obstacles_to_markers
+from apf_dwa_planner.conversions import status_values
 from apf_dwa_planner.core import PlannerConfig
 from apf_dwa_planner.core.reference import shortest_path
 from apf_dwa_planner.core.scenes import random_scene
@@ -51,7 +53,6 @@ from rclpy.qos import DurabilityPolicy
 from rclpy.qos import HistoryPolicy
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
-from visualization_msgs.msg import Marker
 from visualization_msgs.msg import MarkerArray
 
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
@@ -108,38 +109,6 @@ def random_goals(scene: Scene, count: int, clearance: float, seed: int
     return goals
 
 
-def markers(scene: Scene) -> MarkerArray:
-    """Return the scene's obstacles as CYLINDER markers in ``map`` (namespace ``bench``)."""
-    out = MarkerArray()
-    for i, (x, y, r) in enumerate(scene.obstacles):
-        m = Marker()
-        m.header.frame_id = 'map'
-        m.ns = 'bench'
-        m.id = i
-        m.type = Marker.CYLINDER
-        m.action = Marker.ADD
-        m.pose.position.x = float(x)
-        m.pose.position.y = float(y)
-        m.pose.orientation.w = 1.0
-        m.scale.x = m.scale.y = 2.0 * float(r)
-        m.scale.z = 1.0
-        m.color.a = 1.0
-        out.markers.append(m)
-    return out
-
-
-def _status_values(msg: DiagnosticArray) -> Dict[str, str]:
-    """Key/value pairs of the first status, plus ``level`` and ``message``."""
-    if not msg.status:
-        return {}
-    st = msg.status[0]
-    values = {kv.key: kv.value for kv in st.values}
-    values['level'] = str(int.from_bytes(st.level, 'little') if isinstance(st.level, bytes)
-                          else int(st.level))
-    values['message'] = st.message
-    return values
-
-
 class _Client:
     """Publishers and subscriptions of the benchmark, in an isolated rclpy context."""
 
@@ -164,7 +133,7 @@ class _Client:
 
     def _on_status(self, msg: DiagnosticArray) -> None:
         key = (msg.header.stamp.sec, msg.header.stamp.nanosec)
-        self.status[key] = (time.perf_counter(), _status_values(msg))
+        self.status[key] = (time.perf_counter(), status_values(msg))
 
     def spin_until(self, done: Callable[[], bool], timeout: float,
                    proc: Optional[subprocess.Popen] = None) -> bool:
@@ -273,7 +242,8 @@ def run(goals: Optional[int] = None, quick: bool = False, out: Optional[Path] = 
                                    f'(exit code {proc.poll()}); see {log_path}')
                 print(f'ros round trip: {result["error"]}', flush=True)
                 return result
-            c.obstacle_pub.publish(markers(scene))
+            c.obstacle_pub.publish(obstacles_to_markers(scene.obstacles, 'map', ns='bench',
+                                                        clear=False))
             # Probe: a goal on an obstacle centre must be GOAL_OCCUPIED once the markers
             # arrived. Resend (new stamp) every 0.5 s until then.
             probe = -1

@@ -4,7 +4,7 @@ import math
 
 from apf_dwa_planner.conversions import marker_circle
 from apf_dwa_planner.conversions import MarkerStore
-from apf_dwa_planner.conversions import obstacles_from_flat
+from apf_dwa_planner.conversions import obstacles_to_markers
 from apf_dwa_planner.conversions import orientation_note
 from apf_dwa_planner.conversions import path_from_msg
 from apf_dwa_planner.conversions import path_headings
@@ -179,10 +179,49 @@ def test_clear():
     assert store.clear() and len(store) == 0 and store.keys() == ()
 
 
-def test_obstacles_from_flat():
-    assert obstacles_from_flat([]).shape == (0, 3)
-    np.testing.assert_array_equal(obstacles_from_flat([1, 2, 3, 4, 5, 6]),
-                                  [[1, 2, 3], [4, 5, 6]])
+CIRCLES = np.array([[1.0, 2.0, 0.5], [-3.25, 0.0, 1e-6], [1e8, -1e8, 2.5e7], [1.0, 2.0, 0.5]])
+"""Circles ``(x, y, r)`` in m for the round trips: tiny and huge values, a repeated row."""
+
+
+def test_obstacles_to_markers_fields():
+    stamp = Time(sec=7, nanosec=9)
+    msg = obstacles_to_markers(CIRCLES, 'map', ns='rocks', stamp=stamp, height=0.5,
+                               color=(1.0, 0.5, 0.0, 0.75))
+    clear, *circles = msg.markers
+    assert clear.action == Marker.DELETEALL and clear.header.frame_id == 'map'
+    assert [m.id for m in circles] == [0, 1, 2, 3]
+    for m, (x, y, r) in zip(circles, CIRCLES.tolist()):
+        assert (m.ns, m.type, m.action) == ('rocks', Marker.CYLINDER, Marker.ADD)
+        assert m.header.frame_id == 'map' and m.header.stamp == stamp
+        assert (m.pose.position.x, m.pose.position.y, m.pose.position.z) == (x, y, 0.0)
+        o = m.pose.orientation
+        assert (o.x, o.y, o.z, o.w) == (0.0, 0.0, 0.0, 1.0)
+        assert (m.scale.x, m.scale.y, m.scale.z) == (2.0 * r, 2.0 * r, 0.5)
+        assert (m.color.r, m.color.g, m.color.b, m.color.a) == (1.0, 0.5, 0.0, 0.75)
+    # Every marker has its own header: changing one leaves the others alone.
+    circles[0].header.frame_id = 'odom'
+    assert {m.header.frame_id for m in msg.markers[2:]} == {'map'}
+    no_clear = obstacles_to_markers(CIRCLES[:1], 'odom', clear=False)
+    assert [(m.ns, m.id, m.action) for m in no_clear.markers] == [('obstacles', 0, Marker.ADD)]
+    assert no_clear.markers[0].header.stamp == Time()
+    assert obstacles_to_markers(np.zeros((0, 3)), 'map').markers[0].action == Marker.DELETEALL
+    assert obstacles_to_markers([], 'map', clear=False).markers == []
+
+
+def test_obstacles_to_markers_round_trip_through_the_store():
+    store = MarkerStore('map')
+    store.apply(array(marker(ns='old', mid=5, x=9.0)))
+    update = store.apply(obstacles_to_markers(CIRCLES, 'map'))
+    assert update.changed and update.cleared == 1 and update.rejected == 0
+    np.testing.assert_array_equal(store.obstacles(), CIRCLES)
+    # Applying it again changes nothing; a second namespace without DELETEALL adds on top.
+    assert not store.apply(obstacles_to_markers(CIRCLES, 'map')).changed
+    store.apply(obstacles_to_markers(CIRCLES[:2] + 1.0, 'map', ns='more', clear=False))
+    np.testing.assert_array_equal(store.obstacles(), np.vstack([CIRCLES, CIRCLES[:2] + 1.0]))
+    # A whole new state replaces both namespaces.
+    store.apply(obstacles_to_markers(CIRCLES[2:], 'map'))
+    np.testing.assert_array_equal(store.obstacles(), CIRCLES[2:])
+    assert store.apply(obstacles_to_markers([], 'map')).changed and len(store) == 0
 
 
 def test_stamp_is_zero():
@@ -233,6 +272,53 @@ def test_path_headings_follow_the_segments():
     assert headings == pytest.approx([0.0, math.pi / 2, math.pi / 2, math.pi / 2])
     assert path_headings(np.zeros((1, 2))).tolist() == [0.0]
     assert path_headings(np.zeros((0, 2))).tolist() == []
+    assert path_headings(np.ones((4, 2))).tolist() == [0.0] * 4
+
+
+EAST, NORTH, WEST = 0.0, math.pi / 2, math.pi
+
+
+@pytest.mark.parametrize('points, expected', [
+    # Zero-length segments at the start take the first real heading.
+    ([(0, 0), (0, 0), (0, 0), (0, 1), (1, 1)], [NORTH, NORTH, NORTH, EAST, EAST]),
+    # In the middle, the heading of the next real segment.
+    ([(0, 0), (1, 0), (1, 0), (1, 0), (0, 0)], [EAST, WEST, WEST, WEST, WEST]),
+    # At the end, the heading of the last real segment.
+    ([(0, 0), (0, 1), (0, 1), (0, 1)], [NORTH, NORTH, NORTH, NORTH]),
+    # All three at once.
+    ([(2, 2), (2, 2), (3, 2), (3, 2), (3, 3), (3, 3)],
+     [EAST, EAST, NORTH, NORTH, NORTH, NORTH]),
+    # Two points, and one real segment between repeats.
+    ([(0, 0), (-1, 0)], [WEST, WEST]),
+    ([(0, 0), (0, 0), (0, -1), (0, -1)], [-NORTH] * 4),
+])
+def test_path_headings_zero_length_segments(points, expected):
+    assert path_headings(np.array(points, dtype=float)) == pytest.approx(expected)
+
+
+def reference_headings(path):
+    """Back-fill the headings point by point, walking backwards (the definition)."""
+    n = len(path)
+    out = [0.0] * n
+    yaws = [math.atan2(b[1] - a[1], b[0] - a[0]) for a, b in zip(path[:-1], path[1:])]
+    real = [i for i in range(n - 1) if tuple(path[i]) != tuple(path[i + 1])]
+    current = yaws[real[-1]] if real else 0.0
+    for i in range(n - 2, -1, -1):
+        if i in real:
+            current = yaws[i]
+        out[i] = current
+    if n >= 2:
+        out[-1] = out[-2]
+    return out
+
+
+@pytest.mark.parametrize('seed', range(20))
+def test_path_headings_match_the_definition_on_random_paths(seed):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(0, 30))
+    # Small integer steps: many zero-length segments, anywhere.
+    path = np.cumsum(rng.integers(-1, 2, size=(n, 2)), axis=0).astype(float)
+    assert path_headings(path).tolist() == reference_headings(path.tolist())
 
 
 def test_path_to_msg_shares_the_header_and_takes_the_final_orientation():

@@ -11,6 +11,7 @@ import math
 import time
 import uuid
 
+from apf_dwa_planner.conversions import obstacles_to_markers
 from apf_dwa_planner.conversions import path_from_msg
 from apf_dwa_planner.conversions import status_values
 from apf_dwa_planner.core import PlannerConfig
@@ -49,13 +50,9 @@ VOLATILE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
 
 def cylinder(ns='obs', mid=0, x=0.0, y=0.0, r=0.5, action=Marker.ADD, mtype=Marker.CYLINDER,
              frame='map'):
-    """Build a circular obstacle marker."""
-    m = Marker(ns=ns, id=mid, type=mtype, action=action)
-    m.header.frame_id = frame
-    m.pose.position.x = float(x)
-    m.pose.position.y = float(y)
-    m.scale.x = m.scale.y = 2.0 * r
-    m.scale.z = 1.0
+    """Build one marker: the circle ``(x, y, r)`` with this key, type and action."""
+    m = obstacles_to_markers([(x, y, r)], frame, ns=ns, clear=False).markers[0]
+    m.id, m.type, m.action = mid, mtype, action
     return m
 
 
