@@ -172,7 +172,8 @@ def test_escape_steps_are_the_best_candidates(name):
     At each escape step the 360 candidates on the circle of radius step_size are scored by
     an independent implementation; feasible means a clearance >= safety_margin, inside the
     world, a segment passing the rectangle test and not within step_size of a point an
-    escape has stood on so far (the documented tabu). Steps back onto an earlier point (the
+    escape has stood on so far (the documented tabu), and two steps from the older ones where
+    some candidate can (the lane spacing). Steps back onto an earlier point (the
     documented backtracking out of a dead end) and the final step onto the goal are skipped.
     """
     scene = BUILTIN_SCENES[name]
@@ -207,6 +208,15 @@ def test_escape_steps_are_the_best_candidates(name):
             feasible = ((clearance >= config.safety_margin) & inside
                         & (gap >= config.step_size * (1 - 1e-6)))
             feasible &= segments_clear(q, candidates, obstacles, config.safety_margin)
+            # Lane spacing: keep two steps from escape points older than the last four path
+            # points, wherever some feasible candidate can.
+            older = raw[[j for j in stood if j < k + 1 - 4]]
+            if len(older):
+                lane_gap = np.min(np.hypot(candidates[:, None, 0] - older[:, 0],
+                                           candidates[:, None, 1] - older[:, 1]), axis=1)
+                spaced = feasible & (lane_gap >= 2.0 * config.step_size)
+                if spaced.any():
+                    feasible = spaced
             score = independent_score(q, candidates, scene.goal, obstacles, feasible,
                                       config.dist_max)
             chosen = int(np.argmin(np.hypot(*(candidates - raw[k + 1]).T)))

@@ -30,8 +30,11 @@ Not walking back into the well
     an obstacle surface, outside the world rectangle, or when its segment fails the rectangle
     test. Points of APF descents are not tabu: a trail of points ``step_size`` apart with a
     tabu radius of ``step_size`` would be a wall, and the approach path could cut off the way
-    round the obstacles. When APF leads back into a well, the oscillation test fires again
-    and the next escape must find new ground.
+    round the obstacles. Where some feasible candidate keeps ``LANE_SPACING`` (2) steps from
+    the escape points older than the last ``RECENT_POINTS`` (4), only those are kept: when
+    the score sweeps a pocket, its lanes are two steps apart instead of one, which halves the
+    sweep. When APF leads back into a well, the oscillation test fires again and the next
+    escape must find new ground.
 Dead ends
     The escape is a depth-first search guided by G: when no candidate is feasible, the robot
     steps back one point along its path (the step back is part of the raw path) and scores
@@ -92,6 +95,12 @@ METHODS: Tuple[str, ...] = ('improved', 'classic')
 
 ZERO_FORCE = 1e-9
 """Resultant force magnitude below which the robot is at a local minimum (Fig. 2)."""
+
+LANE_SPACING = 2.0
+"""Preferred distance, in steps, of an escape candidate from older escape points."""
+
+RECENT_POINTS = 4
+"""Path points behind the robot that the lane spacing leaves out (they are its own track)."""
 
 
 class _NeighbourList:
@@ -411,14 +420,22 @@ class _Walk:
                                              self.frame_rotation[unsure],
                                              self.frame_half_length[unsure], self.margin)
             feasible[unsure] = ~(d < radii).any(axis=1)
-        # Tabu: never closer than step_size to a point an escape has stood on.
+        # Tabu: never closer than step_size to a point an escape has stood on; and, where
+        # some candidate allows it, LANE_SPACING steps from the older ones.
         self.explored[self.count - 1] = True
-        visited = self.buffer[:self.count][self.explored[:self.count]]
-        visited = visited[np.abs(visited - q) < self.step + self.tabu]
-        if len(visited):
-            gap = visited[:, None] - candidates
-            gap2 = (gap.real * gap.real + gap.imag * gap.imag).min(axis=0)
-            feasible &= gap2 >= self.tabu * self.tabu
+        older = max(self.count - RECENT_POINTS, 0)
+        lane = LANE_SPACING * self.step
+        visited = self.buffer[:self.count]
+        close = self.explored[:self.count] & (np.abs(visited - q) < self.step + lane)
+        if close.any():
+            gap = visited[close][:, None] - candidates
+            gap2 = gap.real * gap.real + gap.imag * gap.imag
+            feasible &= gap2.min(axis=0) >= self.tabu * self.tabu
+            is_older = np.flatnonzero(close) < older
+            if is_older.any():
+                spaced = feasible & (gap2[is_older].min(axis=0) >= lane * lane)
+                if spaced.any():
+                    feasible = spaced
         if not feasible.any():
             return self._backtrack()
         heading = heading_degrees(self.offsets, self.goal - candidates)
