@@ -231,22 +231,8 @@ def scene_figure(scene: Any, classic_result: Optional[PlanResult],
 
     Parameters
     ----------
-    scene : Scene
-        The world: ``start`` (2,), ``goal`` (2,), ``obstacles`` (N, 3) circles in m,
-        ``world_bounds`` (empty or [xmin, ymin, xmax, ymax] in m), ``name``.
-    classic_result : PlanResult or None
-        Result of ``method='classic'``, drawn in blue (None: not drawn).
-    improved_result : PlanResult or None
-        Result of ``method='improved'``: raw path green, shortened path red, escape points
-        (``escapes[i].point``) as orange triangles (None: not drawn).
-    safety_margin : float
-        Clearance in m drawn as a faint ring around each obstacle.
-    title : str, optional
-        First title line (default: the scene name).
-    subtitle : str, optional
-        Second title line (default: the scene's description).
-    note : str, optional
-        Small footnote under the axes (e.g. where the numbers come from).
+    scene, classic_result, improved_result, safety_margin, title, subtitle, note
+        As for :func:`plot_scene`.
 
     Returns
     -------
@@ -392,12 +378,8 @@ def summary_figure(rows: Sequence[SummaryRow], *,
 
     Parameters
     ----------
-    rows : sequence of SummaryRow
-        One row per scene, in display order.
-    title : str
-        Figure title.
-    note : str, optional
-        Small footnote under the panels.
+    rows, title, note
+        As for :func:`plot_summary`.
 
     Returns
     -------

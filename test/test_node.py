@@ -3,57 +3,38 @@ In-process tests of the planner node through its real ROS interface.
 
 Each test gets an isolated :class:`rclpy.context.Context`, a planner node and a probe node in
 a fresh namespace, on one :class:`SingleThreadedExecutor` spun in the test thread until a
-condition holds or a deadline passes. An exception raised in any callback leaves
-``spin_once`` and fails the test (see ``test_callback_exceptions_fail_the_test``).
+condition holds or a deadline passes (:class:`ros_harness.NodeHarness`). An exception raised
+in any callback leaves ``spin_once`` and fails the test (see
+``test_callback_exceptions_fail_the_test``).
 """
 
 import math
-import time
-import uuid
 
-from apf_dwa_planner.conversions import obstacles_to_markers
 from apf_dwa_planner.conversions import path_from_msg
 from apf_dwa_planner.conversions import status_values
 from apf_dwa_planner.core import PlannerConfig
 from apf_dwa_planner.core.scenes import get_scene
-from apf_dwa_planner.node import PlannerNode
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import PoseStamped
 from geometry_msgs.msg import PoseWithCovarianceStamped
-from geometry_msgs.msg import Quaternion
 from nav_msgs.msg import Path
-from nav_msgs.srv import GetPlan
 import numpy as np
 import pytest
-import rclpy
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
+from ros_harness import circle_marker
+from ros_harness import harness_factory
+from ros_harness import NodeHarness
+from ros_harness import plan_request
 from visualization_msgs.msg import Marker
 from visualization_msgs.msg import MarkerArray
 
-DEADLINE = 15.0  # s, longest wait for any one condition (normally milliseconds)
-SPIN_STEP = 0.05  # s, timeout of one spin_once
 CONTRACT_KEYS = ('result', 'raw_length', 'optimized_length', 'planning_time_ms', 'iterations',
                  'escapes')
-LATCHED = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
-VOLATILE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
-
-
-def cylinder(ns='obs', mid=0, x=0.0, y=0.0, r=0.5, action=Marker.ADD, mtype=Marker.CYLINDER,
-             frame='map'):
-    """Build one marker: the circle ``(x, y, r)`` with this key, type and action."""
-    m = obstacles_to_markers([(x, y, r)], frame, ns=ns, clear=False).markers[0]
-    m.id, m.type, m.action = mid, mtype, action
-    return m
 
 
 def clearance(path, obstacles):
@@ -65,84 +46,15 @@ def clearance(path, obstacles):
     return float(d.min())
 
 
-class Harness:
-    """A planner node, a probe node and the executor that spins both."""
+class Harness(NodeHarness):
+    """The shared harness (markers latched), rclpy's parameter client, ``plan`` service calls."""
 
     def __init__(self, ros_domain_id, overrides, setup=None):
-        self.ctx = Context()
-        rclpy.init(context=self.ctx, domain_id=ros_domain_id)
-        self.ns = '/t' + uuid.uuid4().hex[:12]
-        self.executor = SingleThreadedExecutor(context=self.ctx)
-        self.probe = rclpy.create_node('probe', context=self.ctx, namespace=self.ns)
-        self.executor.add_node(self.probe)
-        self.kept = setup(self) if setup is not None else None
-        params = [Parameter(name, value=value) for name, value in overrides.items()]
-        self.node = PlannerNode(context=self.ctx, namespace=self.ns,
-                                parameter_overrides=params)
-        self.executor.add_node(self.node)
-        self.raw, self.optimized, self.status = [], [], []
-        self.subs = [
-            self.probe.create_subscription(Path, 'raw_path', self.raw.append, LATCHED),
-            self.probe.create_subscription(Path, 'optimized_path', self.optimized.append,
-                                           LATCHED),
-            self.probe.create_subscription(DiagnosticArray, 'planning_status',
-                                           self.status.append, LATCHED),
-        ]
-        self.goal_pub = self.probe.create_publisher(PoseStamped, 'goal_pose', VOLATILE)
-        self.pose_pub = self.probe.create_publisher(PoseWithCovarianceStamped, 'initialpose',
-                                                    VOLATILE)
-        # Latched, as recommended for obstacles (and as `ros2 topic pub` does by default).
-        self.marker_pub = self.probe.create_publisher(MarkerArray, 'obstacles', LATCHED)
-        self.plan_client = self.probe.create_client(GetPlan, 'plan')
+        super().__init__(ros_domain_id, overrides, setup)
         self.params = AsyncParameterClient(self.probe, 'apf_dwa_planner')
-        self._stamp = 1000
-        self.spin_until(lambda: all(p.get_subscription_count() >= 1 for p in (
-            self.goal_pub, self.pose_pub)) and self.marker_pub.get_subscription_count() == 2
-            and all(
-            s.get_publisher_count() >= 1 for s in self.subs), 'discovery')
-
-    def close(self):
-        """Destroy both nodes and shut the context down."""
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.probe.destroy_node()
-        rclpy.shutdown(context=self.ctx)
-
-    def spin_until(self, condition, what='a condition', timeout=DEADLINE):
-        """Spin until ``condition()`` holds; fail after ``timeout`` seconds."""
-        deadline = time.monotonic() + timeout
-        while not condition():
-            assert time.monotonic() < deadline, f'timed out waiting for {what}'
-            self.executor.spin_once(timeout_sec=SPIN_STEP)
-
-    def next_stamp(self):
-        """Return a fresh, unique, non-zero stamp."""
-        self._stamp += 1
-        return Time(sec=self._stamp, nanosec=500)
-
-    def send_goal(self, x, y, frame='map', q=None, stamp=None):
-        """Publish a goal; return its stamp."""
-        stamp = self.next_stamp() if stamp is None else stamp
-        msg = PoseStamped()
-        msg.header.frame_id = frame
-        msg.header.stamp = stamp
-        msg.pose.position.x = float(x)
-        msg.pose.position.y = float(y)
-        if q is not None:
-            msg.pose.orientation = Quaternion(x=q[0], y=q[1], z=q[2], w=q[3])
-        self.goal_pub.publish(msg)
-        return stamp
-
-    def statuses(self, stamp, trigger=None):
-        """Return the received statuses with this stamp (and trigger)."""
-        return [s for s in self.status if s.header.stamp == stamp and (
-            trigger is None or status_values(s).get('trigger') == trigger)]
-
-    def wait_status(self, stamp, trigger='goal', count=1):
-        """Wait for the ``count``-th status with this stamp and trigger; return it."""
-        self.spin_until(lambda: len(self.statuses(stamp, trigger)) >= count,
-                        f'status {count} ({trigger}) for stamp {stamp.sec}')
-        return self.statuses(stamp, trigger)[count - 1]
+        # A latched marker publisher reaches both obstacle subscriptions of the node.
+        self.spin_until(lambda: self.discovered()
+                        and self.marker_pub.get_subscription_count() == 2, 'discovery')
 
     def paths(self, stamp):
         """Return the last raw and optimized paths with this stamp (wait for both)."""
@@ -166,45 +78,27 @@ class Harness:
         if wait_for is not None:
             self.spin_until(lambda: wait_for(self.node.obstacles()), 'obstacles applied')
 
-    def call(self, future, what='a service answer'):
-        """Spin until a future is done; return its result."""
-        self.spin_until(future.done, what)
-        return future.result()
-
     def set_parameters(self, *params, atomically=False):
         """Set parameters through the node's parameter service; return the results."""
         self.spin_until(self.params.services_are_ready, 'parameter services')
         if atomically:
-            return [self.call(self.params.set_parameters_atomically(list(params))).result]
-        return list(self.call(self.params.set_parameters(list(params))).results)
+            return [self.result_of(self.params.set_parameters_atomically(list(params))).result]
+        return list(self.result_of(self.params.set_parameters(list(params))).results)
 
     def get_plan(self, goal_xy, start=None, start_frame='', goal_frame='map', stamp=None):
         """Call the ``plan`` service; return the response and the request's stamp."""
         self.spin_until(self.plan_client.service_is_ready, 'plan service')
-        request = GetPlan.Request()
-        request.goal.header.frame_id = goal_frame
-        request.goal.header.stamp = self.next_stamp() if stamp is None else stamp
-        request.goal.pose.position.x, request.goal.pose.position.y = map(float, goal_xy)
-        request.start.header.frame_id = start_frame
-        if start is not None:
-            request.start.pose.position.x, request.start.pose.position.y = map(float, start)
-        response = self.call(self.plan_client.call_async(request), 'plan response')
+        request = plan_request(goal_xy, self.next_stamp() if stamp is None else stamp,
+                               start, start_frame, goal_frame)
+        response = self.result_of(self.plan_client.call_async(request), 'plan response')
         return response, request.goal.header.stamp
 
 
 @pytest.fixture
 def make_harness(ros_domain_id):
     """Make harnesses with parameter overrides; close them after the test."""
-    made = []
-
-    def make(setup=None, **overrides):
-        harness = Harness(ros_domain_id, overrides, setup)
-        made.append(harness)
-        return harness
-
-    yield make
-    for harness in made:
-        harness.close()
+    yield from harness_factory(
+        lambda setup=None, **overrides: Harness(ros_domain_id, overrides, setup))
 
 
 @pytest.fixture
@@ -370,7 +264,7 @@ def test_markers_add_modify_delete_deleteall(h):
     def has(*rows):
         return lambda obs: sorted(map(tuple, obs.tolist())) == sorted(rows)
 
-    h.send_markers(cylinder('a', 1, 3.0, 0.0), cylinder('b', 1, 3.0, 3.0, r=0.25),
+    h.send_markers(circle_marker('a', 1, 3.0, 0.0), circle_marker('b', 1, 3.0, 3.0, r=0.25),
                    wait_for=has((3.0, 0.0, 0.5), (3.0, 3.0, 0.25)))
     status, raw, optimized = h.plan(6.0, 0.0)
     assert_success(status, raw, optimized, (0.0, 0.0), (6.0, 0.0))
@@ -378,26 +272,28 @@ def test_markers_add_modify_delete_deleteall(h):
     obstacles = h.node.obstacles()
     assert clearance(path_from_msg(raw), obstacles) >= 0.2 - 1e-9
     # MODIFY replaces by (ns, id).
-    h.send_markers(cylinder('a', 1, 3.0, -3.0, action=Marker.MODIFY),
+    h.send_markers(circle_marker('a', 1, 3.0, -3.0, action=Marker.MODIFY),
                    wait_for=has((3.0, -3.0, 0.5), (3.0, 3.0, 0.25)))
     # DELETE by (ns, id); an unknown key is a no-op.
-    h.send_markers(cylinder('b', 1, action=Marker.DELETE), cylinder('zz', 9, action=Marker.DELETE),
+    h.send_markers(circle_marker('b', 1, action=Marker.DELETE),
+                   circle_marker('zz', 9, action=Marker.DELETE),
                    wait_for=has((3.0, -3.0, 0.5)))
     # Another array adds; DELETEALL then clears all earlier arrays but keeps what follows it.
-    h.send_markers(cylinder('c', 1, 1.0, 1.0), wait_for=lambda obs: len(obs) == 2)
-    h.send_markers(cylinder(action=Marker.DELETEALL), cylinder('d', 4, 2.0, 2.0),
+    h.send_markers(circle_marker('c', 1, 1.0, 1.0), wait_for=lambda obs: len(obs) == 2)
+    h.send_markers(circle_marker(action=Marker.DELETEALL), circle_marker('d', 4, 2.0, 2.0),
                    wait_for=has((2.0, 2.0, 0.5)))
-    h.send_markers(cylinder(action=Marker.DELETEALL), wait_for=lambda obs: len(obs) == 0)
+    h.send_markers(circle_marker(action=Marker.DELETEALL), wait_for=lambda obs: len(obs) == 0)
 
 
 def test_unsupported_and_invalid_markers_change_nothing(h):
-    h.send_markers(cylinder('keep', 0, 4.0, 4.0), wait_for=lambda obs: len(obs) == 1)
-    bad = [cylinder('x', 1, mtype=Marker.ARROW), cylinder('x', 2, mtype=Marker.TEXT_VIEW_FACING),
-           cylinder('x', 3, x=math.nan), cylinder('x', 4, r=0.0), cylinder('x', 5, r=-1.0),
-           cylinder('x', 6, frame='odom')]
+    h.send_markers(circle_marker('keep', 0, 4.0, 4.0), wait_for=lambda obs: len(obs) == 1)
+    bad = [circle_marker('x', 1, mtype=Marker.ARROW),
+           circle_marker('x', 2, mtype=Marker.TEXT_VIEW_FACING),
+           circle_marker('x', 3, x=math.nan), circle_marker('x', 4, r=0.0),
+           circle_marker('x', 5, r=-1.0), circle_marker('x', 6, frame='odom')]
     h.send_markers(*bad)
     # Arrays on one topic arrive in order: once this one is applied, the bad one was too.
-    h.send_markers(cylinder('sync', 0, -4.0, -4.0), wait_for=lambda obs: len(obs) == 2)
+    h.send_markers(circle_marker('sync', 0, -4.0, -4.0), wait_for=lambda obs: len(obs) == 2)
     assert sorted(map(tuple, h.node.obstacles().tolist())) == [(-4.0, -4.0, 0.5),
                                                                (4.0, 4.0, 0.5)]
 
@@ -410,8 +306,8 @@ def test_static_obstacles_are_always_present(make_harness):
     static = np.array([[3.0, 0.0, 0.5], [6.0, 0.5, 0.4]])
     assert clearance(path_from_msg(raw), static) >= 0.2 - 1e-9
     # Markers come on top, and DELETEALL does not remove the static ones.
-    h.send_markers(cylinder('m', 1, 0.0, 5.0), wait_for=lambda obs: len(obs) == 3)
-    h.send_markers(cylinder(action=Marker.DELETEALL), wait_for=lambda obs: len(obs) == 2)
+    h.send_markers(circle_marker('m', 1, 0.0, 5.0), wait_for=lambda obs: len(obs) == 3)
+    h.send_markers(circle_marker(action=Marker.DELETEALL), wait_for=lambda obs: len(obs) == 2)
     np.testing.assert_array_equal(h.node.obstacles(), static)
 
 
@@ -420,7 +316,7 @@ def test_latched_obstacle_publisher_started_before_the_node(make_harness):
         qos = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
         pub = harness.probe.create_publisher(MarkerArray, 'obstacles', qos)
-        pub.publish(MarkerArray(markers=[cylinder('latched', 1, 3.0, 0.0)]))
+        pub.publish(MarkerArray(markers=[circle_marker('latched', 1, 3.0, 0.0)]))
         return pub
 
     h = make_harness(setup=latched_publisher)
@@ -431,7 +327,7 @@ def test_latched_obstacle_publisher_started_before_the_node(make_harness):
     assert h.kept.get_subscription_count() == 2
     stamp = h.send_goal(6.0, 0.0)
     h.wait_status(stamp)
-    h.kept.publish(MarkerArray(markers=[cylinder('latched', 1, 3.0, 2.0)]))
+    h.kept.publish(MarkerArray(markers=[circle_marker('latched', 1, 3.0, 2.0)]))
     replan = h.wait_status(stamp, 'replan')
     assert status_values(replan)['result'] == 'SUCCESS'
     sync = h.send_goal(6.0, 1.0)
@@ -445,7 +341,7 @@ def test_volatile_obstacle_publisher_is_received(h):
     h.spin_until(lambda: pub.get_subscription_count() == 1, 'the volatile subscription')
     stamp = h.send_goal(6.0, 0.0)
     h.wait_status(stamp)
-    pub.publish(MarkerArray(markers=[cylinder('v', 1, 3.0, 0.0)]))
+    pub.publish(MarkerArray(markers=[circle_marker('v', 1, 3.0, 0.0)]))
     replan = h.wait_status(stamp, 'replan')
     assert status_values(replan)['obstacles'] == '1'
     np.testing.assert_array_equal(h.node.obstacles(), [[3.0, 0.0, 0.5]])
@@ -457,7 +353,7 @@ def test_replan_on_obstacle_change(h):
     assert status_values(first)['obstacles'] == '0'
     raw_before, _ = h.paths(stamp)
     assert len(path_from_msg(raw_before)) >= 2
-    h.send_markers(cylinder('o', 1, 3.0, 0.0))
+    h.send_markers(circle_marker('o', 1, 3.0, 0.0))
     replan = h.wait_status(stamp, 'replan')
     values = status_values(replan)
     assert values['result'] == 'SUCCESS' and values['obstacles'] == '1'
@@ -478,7 +374,7 @@ def test_replanning_can_be_switched_off(make_harness):
     h = make_harness(replan_on_obstacle_change=False)
     stamp = h.send_goal(6.0, 0.0)
     h.wait_status(stamp)
-    h.send_markers(cylinder('o', 1, 3.0, 0.0), wait_for=lambda obs: len(obs) == 1)
+    h.send_markers(circle_marker('o', 1, 3.0, 0.0), wait_for=lambda obs: len(obs) == 1)
     # Statuses arrive in publication order: none may come between the goal and this one.
     sync = h.send_goal(6.0, 1.0)
     status = h.wait_status(sync)
@@ -491,7 +387,7 @@ def test_refused_goal_ends_replanning(h):
     h.wait_status(stamp)
     refused = h.send_goal(6.0, 0.0, frame='odom')
     h.wait_status(refused)
-    h.send_markers(cylinder('o', 1, 3.0, 0.0), wait_for=lambda obs: len(obs) == 1)
+    h.send_markers(circle_marker('o', 1, 3.0, 0.0), wait_for=lambda obs: len(obs) == 1)
     sync = h.wait_status(h.send_goal(1.0, 1.0))
     assert status_values(sync)['result'] == 'SUCCESS'
     assert h.statuses(stamp, 'replan') == [] and h.statuses(refused, 'replan') == []
@@ -663,4 +559,4 @@ def test_callback_exceptions_fail_the_test(h, monkeypatch):
     monkeypatch.setattr(h.node, '_run_plan', broken)
     h.send_goal(1.0, 1.0)
     with pytest.raises(RuntimeError, match='boom in a callback'):
-        h.spin_until(lambda: False, 'never', timeout=DEADLINE)
+        h.spin_until(lambda: False, 'never', timeout=h.DEADLINE)

@@ -1,23 +1,16 @@
 """The README's promises: its client example runs, its commands and files exist."""
 
 import ast
-import os
-from pathlib import Path
-import random
 import re
-import signal
-import subprocess
-import sys
 
-from test_node_process import ANSWER_TIMEOUT
-from test_node_process import EXIT_TIMEOUT
-from test_node_process import output
-from test_node_process import PARAMS_FILE
-from test_node_process import start_planner
-from test_node_process import STARTUP_TIMEOUT
-from test_node_process import stop
+from ros_harness import ANSWER_TIMEOUT
+from ros_harness import other_domain
+from ros_harness import PARAMS_FILE
+from ros_harness import PlannerProcess
+from ros_harness import REPO
+from ros_harness import run_client
+from ros_harness import STARTUP_TIMEOUT
 
-REPO = Path(__file__).resolve().parents[1]
 README = (REPO / 'README.md').read_text(encoding='utf-8')
 
 
@@ -34,17 +27,10 @@ def test_readme_client_example_plans_around_the_obstacle(tmp_path, ros_domain_id
     script = tmp_path / 'example.py'
     script.write_text(readme_example(), encoding='utf-8')
     # A domain of its own, apart from the in-process tests of this run.
-    domain = random.SystemRandom().choice([d for d in range(1, 102) if d != ros_domain_id])
-    proc, out, err = start_planner(tmp_path, domain, '--params-file', str(PARAMS_FILE))
-    try:
-        example = subprocess.run(
-            [sys.executable, str(script)], capture_output=True, text=True,
-            env=dict(os.environ, ROS_DOMAIN_ID=str(domain)),
-            timeout=STARTUP_TIMEOUT + ANSWER_TIMEOUT)
-        proc.send_signal(signal.SIGINT)
-        code = proc.wait(timeout=EXIT_TIMEOUT)
-    finally:
-        stop(proc)
+    domain = other_domain(ros_domain_id)
+    with PlannerProcess(tmp_path, domain, '--params-file', str(PARAMS_FILE)) as proc:
+        example = run_client(script, domain, STARTUP_TIMEOUT + ANSWER_TIMEOUT)
+        code, text = proc.finish()
     assert example.returncode == 0, example.stdout + example.stderr
     first, second = example.stdout.splitlines()[:2]
     assert first.startswith('SUCCESS reached the goal (6.000, 0.000)'), example.stdout
@@ -52,7 +38,7 @@ def test_readme_client_example_plans_around_the_obstacle(tmp_path, ros_domain_id
     assert points[0] == (0.0, 0.0) and points[-1] == (6.0, 0.0)
     # The path went around the rock at (3, 0) with radius 0.5 m, so it left the x axis.
     assert max(abs(y) for _, y in points) > 0.5, points
-    assert code == 0 and 'Traceback' not in output(out, err)
+    assert code == 0 and 'Traceback' not in text
 
 
 def test_readme_names_files_and_commands_that_exist():

@@ -8,33 +8,24 @@ which would leave ``spin_once``), every ``planning_status`` received keeps the c
 non-empty path only for a stamp whose answer was SUCCESS), and the NEXT normal goal is
 planned correctly (:meth:`Harness.assert_next_goal_planned`: a path from the start to the
 goal, every point and segment clear of the independently known obstacles by
-``safety_margin``, checked with :func:`apf_dwa_planner.core.geometry.segments_clear`).
+``safety_margin``, checked with :func:`ros_harness.assert_valid_path`).
 
 Each test has an isolated :class:`rclpy.context.Context` in a ROS domain of its own and a
-fresh namespace; waits are bounded (spin until a condition or a deadline). The cases
-``test_node.py`` already covers (a NaN goal, ``odom`` frame, the basic marker actions, the
-burst without obstacle changes, the ``ros2 param set`` rejections through rclpy's client)
-are extended here, not repeated.
+fresh namespace (:class:`ros_harness.NodeHarness`); waits are bounded (spin until a
+condition or a deadline). The cases ``test_node.py`` already covers (a NaN goal, ``odom``
+frame, the basic marker actions, the burst without obstacle changes, the ``ros2 param set``
+rejections through rclpy's client) are extended here, not repeated.
 """
 
 import itertools
 import math
-import time
-import uuid
 
+from apf_dwa_planner.conversions import obstacles_to_markers
 from apf_dwa_planner.conversions import path_from_msg
 from apf_dwa_planner.conversions import status_values
-from apf_dwa_planner.core.geometry import segments_clear
-from apf_dwa_planner.node import PlannerNode
 from apf_dwa_planner.node import RESULT_CODES
-from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray
 from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import PoseStamped
 from geometry_msgs.msg import PoseWithCovarianceStamped
-from geometry_msgs.msg import Quaternion
-from nav_msgs.msg import Path
-from nav_msgs.srv import GetPlan
 import numpy as np
 import pytest
 from rcl_interfaces.msg import Parameter as ParameterMsg
@@ -44,85 +35,22 @@ from rcl_interfaces.srv import GetParameters
 from rcl_interfaces.srv import ListParameters
 from rcl_interfaces.srv import SetParameters
 from rcl_interfaces.srv import SetParametersAtomically
-import rclpy
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy
-from rclpy.qos import QoSProfile
-from rclpy.qos import ReliabilityPolicy
+from ros_harness import assert_valid_path
+from ros_harness import circle_marker
+from ros_harness import harness_factory
+from ros_harness import MARGIN
+from ros_harness import NodeHarness
+from ros_harness import plan_request
+from ros_harness import ring
+from ros_harness import same_circles
 from visualization_msgs.msg import Marker
 from visualization_msgs.msg import MarkerArray
 
-DEADLINE = 20.0  # s, longest wait for any one condition (normally milliseconds)
-SPIN_STEP = 0.02  # s, timeout of one spin_once
-MARGIN = 0.2  # m, the default safety_margin
-LATCHED = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
-VOLATILE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
 # One circle between the default start (0, 0) and the normal goal: every follow-up plan
 # has to go around something.
 ROCK = (3.0, 0.2, 0.5)
 NORMAL_GOAL = (6.0, 0.0)
 _DOMAINS = itertools.count()
-
-
-def ring(centre, radius, count, r):
-    """Return ``count`` circles of radius ``r`` evenly on a circle, shape (count, 3)."""
-    angles = np.linspace(0.0, 2.0 * math.pi, count, endpoint=False)
-    return np.stack([centre[0] + radius * np.cos(angles), centre[1] + radius * np.sin(angles),
-                     np.full(count, float(r))], axis=1)
-
-
-def circle_marker(ns='obs', mid=0, x=0.0, y=0.0, r=0.5, action=Marker.ADD,
-                  mtype=Marker.CYLINDER, frame='map', scale=None):
-    """Build a marker; ``scale`` overrides ``(scale.x, scale.y)`` (default ``2 r`` each)."""
-    m = Marker(ns=ns, id=mid, type=mtype, action=action)
-    m.header.frame_id = frame
-    m.pose.position.x = float(x)
-    m.pose.position.y = float(y)
-    m.scale.x, m.scale.y = (2.0 * r, 2.0 * r) if scale is None else scale
-    m.scale.z = 1.0
-    return m
-
-
-def markers_for(circles, ns='obs'):
-    """Return one CYLINDER marker per row ``(x, y, r)``, ids 0, 1, ..."""
-    return [circle_marker(ns, i, x, y, r) for i, (x, y, r) in enumerate(np.asarray(circles))]
-
-
-def same_circles(a, b):
-    """Whether two obstacle arrays hold the same rows, in any order."""
-    rows_a = sorted(map(tuple, np.asarray(a, dtype=float).reshape(-1, 3).tolist()))
-    rows_b = sorted(map(tuple, np.asarray(b, dtype=float).reshape(-1, 3).tolist()))
-    return rows_a == rows_b
-
-
-def assert_valid_path(points, start, goal, obstacles, margin=MARGIN):
-    """
-    Check a planned path: from ``start`` exactly to ``goal``, clear by ``margin``.
-
-    Every point keeps a surface distance of at least ``margin`` to every obstacle and every
-    segment passes the paper's rectangle test (:func:`segments_clear`) with half-width
-    ``margin``.
-    """
-    points = np.asarray(points, dtype=float).reshape(-1, 2)
-    obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 3)
-    assert len(points) >= 1
-    assert np.all(np.isfinite(points))
-    np.testing.assert_allclose(points[0], start, atol=1e-9)
-    np.testing.assert_allclose(points[-1], goal, atol=1e-9)
-    if len(obstacles):
-        surface = np.hypot(points[:, None, 0] - obstacles[None, :, 0],
-                           points[:, None, 1] - obstacles[None, :, 1]) - obstacles[None, :, 2]
-        worst = np.unravel_index(np.argmin(surface), surface.shape)
-        assert surface.min() >= margin - 1e-9, (
-            f'point {points[worst[0]]} is {surface.min():.4f} m from obstacle '
-            f'{obstacles[worst[1]]}')
-        if len(points) > 1:
-            clear = segments_clear(points[:-1], points[1:], obstacles, margin)
-            assert clear.all(), f'segments {np.flatnonzero(~clear)} fail the rectangle test'
 
 
 def unit_orientations(path_msg):
@@ -131,20 +59,18 @@ def unit_orientations(path_msg):
                        p.pose.orientation.w) for p in path_msg.poses]
 
 
-class Harness:
-    """A planner node, a probe node in the same fresh namespace, and one executor."""
+class Harness(NodeHarness):
+    """The shared harness (markers volatile), raw parameter clients and the checks of issue 5."""
+
+    DEADLINE = 20.0
+    SPIN_STEP = 0.02
+    DEPTH = 1000
+    LATCHED_MARKERS = False
+    PREFIX = '/r'
+    FIRST_STAMP = 5000
 
     def __init__(self, domain_id, overrides):
-        self.ctx = Context()
-        rclpy.init(context=self.ctx, domain_id=domain_id)
-        self.ns = '/r' + uuid.uuid4().hex[:12]
-        self.executor = SingleThreadedExecutor(context=self.ctx)
-        params = [Parameter(name, value=value) for name, value in overrides.items()]
-        self.node = PlannerNode(context=self.ctx, namespace=self.ns,
-                                parameter_overrides=params)
-        self.probe = rclpy.create_node('probe', context=self.ctx, namespace=self.ns)
-        self.executor.add_node(self.node)
-        self.executor.add_node(self.probe)
+        super().__init__(domain_id, overrides)
         # Record the namespaces of every array the node applies (a public method, wrapped):
         # an unknown-key DELETE in a fresh namespace is then a barrier that changes nothing.
         self.applied_ns = set()
@@ -156,19 +82,6 @@ class Harness:
 
         self.node.apply_obstacles = recording_apply
         self._tokens = itertools.count()
-        self.raw, self.optimized, self.status = [], [], []
-        self.subs = [
-            self.probe.create_subscription(Path, 'raw_path', self.raw.append, LATCHED),
-            self.probe.create_subscription(Path, 'optimized_path', self.optimized.append,
-                                           LATCHED),
-            self.probe.create_subscription(DiagnosticArray, 'planning_status',
-                                           self.status.append, LATCHED),
-        ]
-        self.goal_pub = self.probe.create_publisher(PoseStamped, 'goal_pose', VOLATILE)
-        self.pose_pub = self.probe.create_publisher(PoseWithCovarianceStamped, 'initialpose',
-                                                    VOLATILE)
-        self.marker_pub = self.probe.create_publisher(MarkerArray, 'obstacles', VOLATILE)
-        self.plan_client = self.probe.create_client(GetPlan, 'plan')
         base = 'apf_dwa_planner/'
         self.set_client = self.probe.create_client(SetParameters, base + 'set_parameters')
         self.atomic_client = self.probe.create_client(SetParametersAtomically,
@@ -176,54 +89,17 @@ class Harness:
         self.get_client = self.probe.create_client(GetParameters, base + 'get_parameters')
         self.list_client = self.probe.create_client(ListParameters, base + 'list_parameters')
         self.start = tuple(float(v) for v in overrides.get('start', (0.0, 0.0)))
-        self._stamp = itertools.count(5000)
-        self.spin_until(lambda: self.goal_pub.get_subscription_count() >= 1
-                        and self.pose_pub.get_subscription_count() >= 1
-                        and self.marker_pub.get_subscription_count() >= 1
-                        and all(s.get_publisher_count() >= 1 for s in self.subs)
+        self.spin_until(lambda: self.discovered()
                         and self.plan_client.service_is_ready()
                         and self.set_client.service_is_ready(), 'discovery')
 
-    def close(self):
-        """Destroy both nodes and shut the context down."""
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.probe.destroy_node()
-        rclpy.shutdown(context=self.ctx)
-
     # --- waiting ------------------------------------------------------------------------
-
-    def spin_until(self, condition, what='a condition', timeout=DEADLINE):
-        """Spin until ``condition()`` holds; fail after ``timeout`` seconds."""
-        deadline = time.monotonic() + timeout
-        while not condition():
-            assert time.monotonic() < deadline, f'timed out waiting for {what}'
-            self.executor.spin_once(timeout_sec=SPIN_STEP)
 
     def call(self, client, request, what):
         """Call a service and spin until the answer; return it."""
-        future = client.call_async(request)
-        self.spin_until(future.done, what)
-        return future.result()
+        return self.result_of(client.call_async(request), what)
 
     # --- inputs -------------------------------------------------------------------------
-
-    def next_stamp(self):
-        """Return a fresh, unique, non-zero stamp."""
-        return Time(sec=next(self._stamp), nanosec=250)
-
-    def send_goal(self, x, y, z=0.0, frame='map', q=None, stamp=None):
-        """Publish a goal; return its stamp."""
-        stamp = self.next_stamp() if stamp is None else stamp
-        msg = PoseStamped()
-        msg.header.frame_id = frame
-        msg.header.stamp = stamp
-        msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (
-            float(x), float(y), float(z))
-        if q is not None:
-            msg.pose.orientation = Quaternion(x=q[0], y=q[1], z=q[2], w=q[3])
-        self.goal_pub.publish(msg)
-        return stamp
 
     def send_start(self, x, y, frame='map'):
         """Publish an initialpose and wait until the node took it (when it must)."""
@@ -245,7 +121,7 @@ class Harness:
     def set_obstacles(self, circles, ns='obs'):
         """Replace every marker obstacle by ``circles``; wait until the node has them."""
         circles = np.asarray(circles, dtype=float).reshape(-1, 3)
-        self.send_markers([circle_marker(action=Marker.DELETEALL)] + markers_for(circles, ns))
+        self.send_markers(obstacles_to_markers(circles, 'map', ns=ns).markers)
         self.spin_until(lambda: same_circles(self.node.obstacles(), circles),
                         'the obstacles to be applied')
 
@@ -269,10 +145,7 @@ class Harness:
         Calls the ``plan`` service (start == goal, no paths, active goal untouched) and waits
         for its status: statuses arrive in publication order on their one topic.
         """
-        req = GetPlan.Request()
-        req.goal.header.frame_id = 'map'
-        req.goal.header.stamp = self.next_stamp()
-        req.goal.pose.position.x, req.goal.pose.position.y = self.start
+        req = plan_request(self.start, self.next_stamp())
         self.call(self.plan_client, req, 'the plan service')
         self.wait_status(req.goal.header.stamp, 'service')
 
@@ -281,17 +154,6 @@ class Harness:
         return sum(status_values(s).get('trigger') == 'replan' for s in self.status)
 
     # --- outputs ------------------------------------------------------------------------
-
-    def statuses(self, stamp, trigger=None):
-        """Return the received statuses with this stamp (and trigger)."""
-        return [s for s in self.status if s.header.stamp == stamp and (
-            trigger is None or status_values(s).get('trigger') == trigger)]
-
-    def wait_status(self, stamp, trigger='goal', count=1):
-        """Wait for the ``count``-th status with this stamp and trigger; return it."""
-        self.spin_until(lambda: len(self.statuses(stamp, trigger)) >= count,
-                        f'status {count} ({trigger}) for stamp {stamp.sec}')
-        return self.statuses(stamp, trigger)[count - 1]
 
     def paths_for(self, status):
         """
@@ -402,16 +264,7 @@ def domain_id(ros_domain_id):
 @pytest.fixture
 def make_harness(domain_id):
     """Make harnesses with parameter overrides; close them after the test."""
-    made = []
-
-    def make(**overrides):
-        harness = Harness(domain_id, overrides)
-        made.append(harness)
-        return harness
-
-    yield make
-    for harness in made:
-        harness.close()
+    yield from harness_factory(lambda **overrides: Harness(domain_id, overrides))
 
 
 @pytest.fixture
@@ -578,14 +431,7 @@ def test_far_goal_within_range_is_a_typed_failure(make_harness):
 def test_plan_service_with_bad_requests(rocky):
     """The ``plan`` service survives bad requests too, and answers the next one right."""
     def request(goal, start=None, start_frame='', goal_frame='map'):
-        req = GetPlan.Request()
-        req.goal.header.frame_id = goal_frame
-        req.goal.header.stamp = rocky.next_stamp()
-        req.goal.pose.position.x, req.goal.pose.position.y = goal
-        req.start.header.frame_id = start_frame
-        if start is not None:
-            req.start.pose.position.x, req.start.pose.position.y = start
-        return req
+        return plan_request(goal, rocky.next_stamp(), start, start_frame, goal_frame)
 
     for req, code in ((request((1e300, 0.0)), 'INVALID_GOAL'),
                       (request((1.0, 0.0), (math.inf, 0.0), 'map'), 'INVALID_GOAL'),
@@ -684,7 +530,7 @@ def test_ten_thousand_markers_in_one_array(rocky):
     grid = np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, 0.1)], axis=1)
     goal = rocky.send_goal(*NORMAL_GOAL)
     rocky.expect_success(goal, NORMAL_GOAL, [ROCK])
-    markers = [circle_marker(action=Marker.DELETEALL)] + markers_for(grid, 'grid')
+    markers = obstacles_to_markers(grid, 'map', ns='grid').markers
     rocky.send_markers(markers)
     status, raw, _ = rocky.expect_success(goal, NORMAL_GOAL, grid, trigger='replan')
     assert status_values(status)['obstacles'] == '10000'
@@ -754,7 +600,7 @@ def test_burst_of_200_goals_while_obstacles_change(make_harness):
                                      np.full(6, 0.3)])
             final = final[np.hypot(final[:, 0] - 9.0, final[:, 1]) > 1.0]
             final = np.vstack([final, [(4.5, 0.0, 0.6)]])
-            h.send_markers([circle_marker(action=Marker.DELETEALL)] + markers_for(final))
+            h.send_markers(obstacles_to_markers(final, 'map', ns='obs').markers)
         goal = (9.0, 0.0) if i == 199 else (float(rng.uniform(1.0, 9.0)), 5.5)
         goals.append(goal)
         stamps.append(h.send_goal(*goal))
