@@ -24,7 +24,6 @@ setup(
         'plot': ['matplotlib'],
         'test': ['pytest', 'hypothesis', 'pyyaml'],
     },
-    tests_require=['pytest', 'hypothesis', 'pyyaml'],
     zip_safe=True,
     maintainer='apf_dwa_planner maintainers',
     maintainer_email='maintainer@example.com',

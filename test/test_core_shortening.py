@@ -231,3 +231,17 @@ def test_invalid_mode(mode):
 def test_modes_constant():
     """The three documented modes, the paper's first."""
     assert SHORTENING_MODES == ('paper', 'farthest', 'optimal')
+
+
+@pytest.mark.parametrize('mode', SHORTENING_MODES)
+def test_clear_straight_path_shortens_to_its_end_points(mode):
+    """Collinear raw points with nothing in the way leave just start and goal, in every mode."""
+    path = np.stack([np.linspace(0.0, 7.3, 74), np.linspace(0.0, 2.1, 74)], axis=1)
+    obstacles = np.array([[3.0, 5.0, 0.5]])
+    np.testing.assert_array_equal(shortcut_indices(path, obstacles, 0.2, mode), [0, 73])
+
+
+def test_optimal_prefers_the_direct_shortcut_on_a_tie():
+    """A detour through a collinear point is as long as the shortcut: no extra vertex."""
+    path = np.array([[0.0, 0.0], [0.1, 0.0], [0.3, 0.0], [0.6, 0.0], [1.0, 0.0]])
+    assert shortcut_indices(path, np.zeros((0, 3)), 0.2, 'optimal') == [0, 4]

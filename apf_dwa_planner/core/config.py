@@ -156,7 +156,7 @@ class PlannerConfig:
         (), 'double_array', 'World rectangle [xmin, ymin, xmax, ymax]; empty for none', 'm')
     shortening: str = _param(
         'paper', 'string', 'Path shortening: paper (greedy pass of Section IV), farthest '
-        '(jump to the farthest clear point), optimal (fewest-length subsequence)', '',
+        '(jump to the farthest clear point), optimal (shortest subsequence)', '',
         choices=SHORTENING_MODES)
     oscillation_window: int = _param(
         20, 'integer', 'A local minimum is declared when a step returns within '

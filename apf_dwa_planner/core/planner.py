@@ -386,8 +386,10 @@ class _Walk:
 
         Candidates are the ``num_candidates`` points at distance ``step_size``. A candidate
         is infeasible within ``safety_margin`` of an obstacle, outside the world, when its
-        segment fails the rectangle test, or closer than ``step_size`` to an earlier path
-        point. With no feasible candidate the robot backs up one point along the escape.
+        segment fails the rectangle test, or closer than ``step_size`` to a point an escape
+        has stood on (and, where some candidate allows it, closer than ``LANE_SPACING`` steps
+        to the older such points). With no feasible candidate the robot backs up one point
+        along its path.
         """
         cfg = self.config
         q = self.q

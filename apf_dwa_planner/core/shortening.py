@@ -33,6 +33,8 @@ import numpy as np
 
 _FIRST_CHUNK = 64
 _LARGEST_CHUNK = 256
+TIE_TOLERANCE = 1e-12
+"""Relative length difference below which two subsequences count as equally short."""
 
 
 class DeadlineExceeded(Exception):
@@ -93,7 +95,13 @@ def _farthest_next(path: FloatArray, anchor: int, obstacles: FloatArray,
 
 def _optimal_indices(path: FloatArray, obstacles: FloatArray, safety_margin: float,
                      deadline: Optional[float]) -> list[int]:
-    """Shortest subsequence of accepted shortcuts, by dynamic programming."""
+    """
+    Return the shortest subsequence of accepted shortcuts, by dynamic programming.
+
+    A detour through collinear points has the same length as the direct shortcut up to
+    rounding, so only an improvement beyond a relative 1e-12 replaces a parent found earlier
+    (anchors are taken in path order, so the earlier parent is the longer jump).
+    """
     n = len(path)
     cost = np.full(n, np.inf)
     parent = np.zeros(n, dtype=np.int64)
@@ -105,7 +113,7 @@ def _optimal_indices(path: FloatArray, obstacles: FloatArray, safety_margin: flo
         clear[0] = True                    # consecutive points: checked while planning
         ends = targets[clear]
         via = cost[i] + np.hypot(*(path[ends] - path[i]).T)
-        better = via < cost[ends]
+        better = via < cost[ends] * (1.0 - TIE_TOLERANCE) - TIE_TOLERANCE
         cost[ends[better]] = via[better]
         parent[ends[better]] = i
     indices = [n - 1]
