@@ -253,10 +253,24 @@ class PlannerNode(Node):
                                  self._on_initial_pose, GOAL_QOS)
         self.create_subscription(PoseStamped, 'goal_pose', self._on_goal, GOAL_QOS)
         self.create_service(GetPlan, 'plan', self._on_plan_service)
+        self._warn_unknown_overrides()
         s = self._settings
         self.get_logger().info(
             f'ready: frame {s.frame_id!r}, method {s.method}, start {_format_point(s.start)}, '
             f'{len(s.static_obstacles)} static obstacles')
+
+    def _warn_unknown_overrides(self) -> None:
+        """Warn once about given parameters that no schema row declares (a typo, say)."""
+        # rclpy keeps the start-up overrides (params files, -p, parameter_overrides) here;
+        # it ignores those that are never declared, so a misspelt key would go unnoticed.
+        given = getattr(self, '_parameter_overrides', {})
+        known = {spec.name for spec in PARAMETERS} | {'use_sim_time'}
+        unknown = sorted(name for name in given
+                         if name not in known and not name.startswith('qos_overrides.'))
+        if unknown:
+            self.get_logger().warning(
+                f'ignoring unknown parameter(s) {", ".join(unknown)}: not parameters of this '
+                f'node (misspelt?); `ros2 param list` shows the known ones')
 
     # ----------------------------------------------------------------------------------
     # Parameters

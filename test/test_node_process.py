@@ -17,6 +17,7 @@ The child process and the probe are :class:`ros_harness.PlannerProcess` and
 """
 
 import signal
+import time
 
 from apf_dwa_planner.conversions import path_from_msg
 from apf_dwa_planner.conversions import status_values
@@ -80,6 +81,22 @@ def test_bad_params_file_ends_the_start_with_one_error_line(tmp_path, domain, li
     text = proc.output()
     assert code != 0, text
     assert_one_error_line(text, words)
+
+
+def test_unknown_parameter_in_the_params_file_is_named_in_a_warning(tmp_path, domain):
+    params = tmp_path / 'typo.yaml'
+    params.write_text('apf_dwa_planner:\n  ros__parameters:\n    kk_att: 1.0\n'
+                      '    k_att: 4.0\n', encoding='utf-8')
+    with PlannerProcess(tmp_path, domain, '--params-file', str(params)) as proc:
+        deadline = time.monotonic() + STARTUP_TIMEOUT
+        while 'ready:' not in proc.output():
+            assert proc.poll() is None and time.monotonic() < deadline, proc.output()
+            time.sleep(0.05)
+        code, text = proc.finish()
+    assert code == 0, text
+    warnings = [ln for ln in text.splitlines() if '[WARN]' in ln and 'kk_att' in ln]
+    # Only the misspelt key is named; the known k_att beside it is not.
+    assert len(warnings) == 1 and 'unknown parameter(s) kk_att:' in warnings[0], text
 
 
 def test_documented_client_example_runs_against_the_planner(tmp_path, domain):
