@@ -32,7 +32,8 @@ from dataclasses import field
 import math
 from typing import Dict, Optional, Sequence, Set, Tuple
 
-from apf_dwa_planner.core.geometry import MAX_COORDINATE
+from apf_dwa_planner.core.geometry import as_obstacles
+from apf_dwa_planner.core.geometry import as_point
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -116,13 +117,13 @@ def pose_problem(pose: Pose, name: str = 'goal') -> Optional[str]:
 
     """
     p, q = pose.position, pose.orientation
-    position = (p.x, p.y, p.z)
-    if not all(math.isfinite(v) for v in position):
+    if not math.isfinite(p.z):
         return f'{name} position must be finite, got ({p.x:g}, {p.y:g}, {p.z:g})'
-    if abs(p.x) > MAX_COORDINATE or abs(p.y) > MAX_COORDINATE:
-        # The core refuses such points; say so here rather than as a failed plan.
-        return (f'{name} position must lie within +-{MAX_COORDINATE:g} m, got '
-                f'({p.x:g}, {p.y:g})')
+    try:
+        # The core's own check (finite, within +-MAX_COORDINATE): refuse here what it would.
+        as_point((p.x, p.y), f'{name} position')
+    except ValueError as error:
+        return str(error)
     orientation = (q.x, q.y, q.z, q.w)
     if not all(math.isfinite(v) for v in orientation):
         return (f'{name} orientation must be finite, got '
@@ -430,17 +431,16 @@ def marker_circle(marker: Marker, frame_id: str = '') -> Tuple[Optional[Circle],
         return None, f'{key} is in frame {frame!r}, expected {frame_id!r}'
     x, y = marker.pose.position.x, marker.pose.position.y
     sx, sy = marker.scale.x, marker.scale.y
-    if not (math.isfinite(x) and math.isfinite(y)):
-        return None, f'{key} has a non-finite position ({x:g}, {y:g})'
     if not (math.isfinite(sx) and math.isfinite(sy)):
         return None, f'{key} has a non-finite scale ({sx:g}, {sy:g})'
     if sx <= 0.0 or sy <= 0.0:
         return None, f'{key} needs scale.x and scale.y > 0 m, got ({sx:g}, {sy:g})'
     r = 0.5 * float(max(sx, sy))
-    if max(abs(x), abs(y), r) > MAX_COORDINATE:
-        # One such circle would make the core refuse every plan (INVALID_INPUT).
-        return None, (f'{key} has a centre ({x:g}, {y:g}) or radius {r:g} beyond '
-                      f'+-{MAX_COORDINATE:g} m')
+    try:
+        # The core's own check: one circle it refuses would make every plan INVALID_INPUT.
+        as_obstacles([(x, y, r)])
+    except ValueError as error:
+        return None, f'{key}: {error}'
     return (float(x), float(y), r), ''
 
 

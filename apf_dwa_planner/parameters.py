@@ -37,7 +37,8 @@ from apf_dwa_planner.core import CORE_PARAMETERS
 from apf_dwa_planner.core import METHODS
 from apf_dwa_planner.core import ParameterSpec
 from apf_dwa_planner.core import PlannerConfig
-from apf_dwa_planner.core.geometry import MAX_COORDINATE
+from apf_dwa_planner.core.geometry import as_obstacles
+from apf_dwa_planner.core.geometry import as_point
 import numpy as np
 import numpy.typing as npt
 from rcl_interfaces.msg import FloatingPointRange
@@ -340,25 +341,17 @@ def value_problem(spec: ParameterSpec, value: Any) -> Optional[str]:
         return problem
     if spec.name == 'frame_id' and not value:
         return 'frame_id must not be empty'
-    if spec.name == 'start':
-        if len(value) != 2:
-            return (f'start must be two numbers [x, y] in m, got {len(value)} values '
-                    f'{list(value)}')
-        if max(abs(v) for v in value) > MAX_COORDINATE:
-            return (f'start must lie within +-{MAX_COORDINATE:g} m, got '
-                    f'[{value[0]:g}, {value[1]:g}]')
-    if spec.name == 'static_obstacles':
-        if len(value) % 3:
-            return (f'static_obstacles must be a multiple of 3 numbers [x, y, r, ...], '
-                    f'got {len(value)} values')
-        for i in range(len(value) // 3):
-            x, y, r = value[3 * i:3 * i + 3]
-            if r <= 0.0:
-                return (f'static_obstacles: obstacle {i} at ({x:g}, {y:g}) needs a radius '
-                        f'> 0 m, got {r:g}')
-            if max(abs(x), abs(y), r) > MAX_COORDINATE:
-                return (f'static_obstacles: obstacle {i} at ({x:g}, {y:g}) with r = {r:g} '
-                        f'lies beyond +-{MAX_COORDINATE:g} m')
+    # The start and the circles must also be what the core accepts: ask the core.
+    try:
+        if spec.name == 'start':
+            as_point(value, 'start')
+        if spec.name == 'static_obstacles':
+            if len(value) % 3:
+                return (f'static_obstacles must be a multiple of 3 numbers [x, y, r, ...], '
+                        f'got {len(value)} values')
+            as_obstacles(np.reshape(np.asarray(value, dtype=np.float64), (-1, 3)))
+    except ValueError as error:
+        return f'static_obstacles: {error}' if spec.name == 'static_obstacles' else str(error)
     return None
 
 
