@@ -75,13 +75,10 @@ def run(scenes: Optional[Sequence[BenchScene]] = None, quick: bool = False,
 
     """
     folder = out_dir(out)
-    if scenes is None:
-        scenes = scene_set.build(n_random=20 if quick else 200, seed=seed)
+    scenes = scene_set.scenes_or_build(scenes, quick, seed)
     print(f'local minima: {len(scenes)} scenes, classic and improved', flush=True)
-    if improved is None:
-        improved = scene_set.plan_all(scenes, 'improved', label='local minima improved')
-    if classic is None:
-        classic = scene_set.plan_all(scenes, 'classic', label='local minima classic')
+    improved = scene_set.plans_or_make(improved, scenes, 'improved', 'local minima improved')
+    classic = scene_set.plans_or_make(classic, scenes, 'classic', 'local minima classic')
     rows = summarise(scenes, improved, classic)
     print('\nsuccess rate per group (every scene has a path with the safety margin)')
     print(table(['group', 'scenes', 'classic', 'improved', 'improved failures',

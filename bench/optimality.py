@@ -66,12 +66,10 @@ def run(scenes: Optional[Sequence[BenchScene]] = None, quick: bool = False,
 
     """
     folder = out_dir(out)
-    if scenes is None:
-        scenes = scene_set.build(n_random=20 if quick else 200, seed=seed)
+    scenes = scene_set.scenes_or_build(scenes, quick, seed)
     print(f'optimality: {len(scenes)} scenes against the exact optimum', flush=True)
     if rows is None:
-        if improved is None:
-            improved = scene_set.plan_all(scenes, 'improved', label='optimality improved')
+        improved = scene_set.plans_or_make(improved, scenes, 'improved', 'optimality improved')
         rows = shortening.shorten_all(scenes, improved)
     kinds = ['raw', *SHORTENING_MODES]
 

@@ -209,6 +209,18 @@ def plan_all(scenes: Sequence[BenchScene], method: str = 'improved',
     return results
 
 
+def scenes_or_build(scenes: Optional[Sequence[BenchScene]], quick: bool, seed: int
+                    ) -> Sequence[BenchScene]:
+    """Return ``scenes``, or build the set (20 random scenes per group when ``quick``)."""
+    return scenes if scenes is not None else build(n_random=20 if quick else 200, seed=seed)
+
+
+def plans_or_make(plans: Optional[Dict[str, PlanResult]], scenes: Sequence[BenchScene],
+                  method: str, label: str) -> Dict[str, PlanResult]:
+    """Return ``plans``, or plan every scene with ``method`` (see :func:`plan_all`)."""
+    return plans if plans is not None else plan_all(scenes, method, label=label)
+
+
 def by_group(scenes: Sequence[BenchScene]) -> Dict[str, List[BenchScene]]:
     """Split ``scenes`` by group, in :data:`GROUPS` order (empty groups left out)."""
     groups: Dict[str, List[BenchScene]] = {}

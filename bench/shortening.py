@@ -139,11 +139,9 @@ def run(scenes: Optional[Sequence[BenchScene]] = None, quick: bool = False,
 
     """
     folder = out_dir(out)
-    if scenes is None:
-        scenes = scene_set.build(n_random=20 if quick else 200, seed=seed)
+    scenes = scene_set.scenes_or_build(scenes, quick, seed)
     print(f'shortening: {len(scenes)} scenes, modes {", ".join(SHORTENING_MODES)}', flush=True)
-    if improved is None:
-        improved = scene_set.plan_all(scenes, 'improved', label='shortening improved')
+    improved = scene_set.plans_or_make(improved, scenes, 'improved', 'shortening improved')
     rows = shorten_all(scenes, improved)
     groups: Dict[str, Dict[str, Dict[str, float]]] = {}
     names = list(scene_set.by_group([s for s in scenes if s.name in {r['name'] for r in rows}]))

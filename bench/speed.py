@@ -242,8 +242,7 @@ def run(scenes: Optional[Sequence[BenchScene]] = None, quick: bool = False,
 
     """
     folder = out_dir(out)
-    if scenes is None:
-        scenes = scene_set.build(n_random=20 if quick else 200, seed=seed)
+    scenes = scene_set.scenes_or_build(scenes, quick, seed)
     repeats = repeats if repeats is not None else (1 if quick else 3)
     sizes = sizes if sizes is not None else (SIZES[:3] if quick else SIZES)
     seeds = seeds if seeds is not None else (2 if quick else 5)
