@@ -59,6 +59,7 @@ import heapq
 import math
 from typing import Optional, Sequence, Tuple, Union
 
+from apf_dwa_planner.core.geometry import as_point
 import numpy as np
 import numpy.typing as npt
 
@@ -119,12 +120,9 @@ def _validate(start: Sequence[float], goal: Sequence[float],
               bounds: Optional[Sequence[float]]
               ) -> Tuple[FloatArray, FloatArray, FloatArray, Optional[FloatArray]]:
     """Convert and check the inputs of :func:`shortest_path`."""
-    s = np.asarray(start, dtype=np.float64).reshape(-1)
-    g = np.asarray(goal, dtype=np.float64).reshape(-1)
-    if s.shape != (2,) or not np.all(np.isfinite(s)):
-        raise ValueError(f'start must be two finite numbers, got {start!r}')
-    if g.shape != (2,) or not np.all(np.isfinite(g)):
-        raise ValueError(f'goal must be two finite numbers, got {goal!r}')
+    s = as_point(start, 'start')
+    g = as_point(goal, 'goal')
+    # Radius 0 is allowed here (a point obstacle, inflated by the clearance), unlike in plan().
     obs = np.asarray(obstacles, dtype=np.float64)
     if obs.size == 0:
         obs = np.zeros((0, 3))
