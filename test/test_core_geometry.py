@@ -168,7 +168,7 @@ coordinate = st.floats(-20.0, 20.0, allow_nan=False, allow_infinity=False)
 point = st.tuples(coordinate, coordinate)
 
 
-# Pinned example (CORE BUG, see test_subnormal_length_segment).
+# Pinned example (a regression, see test_subnormal_length_segment).
 @settings(max_examples=300, deadline=None)
 @example(a=(0.0, 0.0), b=(1e-310, 1e-310), p=(1.0, 1.0), half_width=0.2)
 @given(a=point, b=point, p=point, half_width=st.floats(0.0, 2.0))
@@ -247,11 +247,11 @@ def test_zero_length_segment():
 
 def test_subnormal_length_segment():
     """
-    CORE BUG: a segment of subnormal length gets d = inf, so it is always 'clear'.
+    A segment of subnormal length has a direction, so its d is finite and right.
 
-    segment_rectangle_distance divides conj(delta) by |delta|; for |delta| ~ 1e-310 the
-    complex division overflows (inf/NaN), d becomes inf, and segments_clear accepts the
-    segment (0, 0) -> (1e-310, 1e-310) although it lies inside the obstacle at the origin.
+    segment_rectangle_distance used to divide conj(delta) by |delta|; for |delta| ~ 1e-310
+    the division overflowed, d became inf, and segments_clear accepted the segment
+    (0, 0) -> (1e-310, 1e-310) although it lies inside the obstacle at the origin.
     The distance must be the reference's: the rectangle is a strip of length 0.4 across
     the diagonal and (1, 1) lies on the diagonal, so d = hypot(1, 1).
     """

@@ -1,8 +1,8 @@
 """
 Edge cases of apf_dwa_planner.core.plan (issue 2), each in its own test.
 
-Tests marked "CORE BUG" fail on the first version of the core on purpose: they pin a
-property the issue asks for that the core does not have yet (see the docstring of each).
+The tests under "Regressions" pinned core bugs these tests found; each docstring says what
+the core used to do.
 """
 
 import dataclasses
@@ -524,7 +524,7 @@ def test_walk_potential_matches_the_reference_fields():
 
 
 def test_huge_integer_coordinate_is_invalid_input():
-    """CORE BUG: a Python int beyond the float range raises OverflowError out of plan()."""
+    """A Python int beyond the float range is INVALID_INPUT (it used to raise OverflowError)."""
     result = plan((10 ** 400, 0), (1.0, 1.0))
     assert_typed_failure(result, PlanStatus.INVALID_INPUT)
 
@@ -537,29 +537,25 @@ def test_huge_integer_coordinate_is_invalid_input():
 ])
 def test_overflowing_distance_is_no_success(start, goal, obstacles):
     """
-    CORE BUG: when goal - start overflows, plan() raises or reports a NaN SUCCESS.
+    Coordinates whose difference would overflow are INVALID_INPUT, never a NaN SUCCESS.
 
-    With an infinite component of goal - start the force becomes inf * 0 = NaN, the NaN
-    step passes every '<'/'>' test and try_arrive() then steps onto the goal
-    (abs(goal - NaN) > tolerance is False): SUCCESS with a NaN point. When only the length
-    overflows (both components finite), abs() of the complex difference raises
-    OverflowError out of plan().
+    Such a goal - start used to make the force inf * 0 = NaN, and the NaN step passed every
+    test onto a NaN SUCCESS (or abs() of the difference raised OverflowError). Coordinates
+    beyond the core's +-MAX_COORDINATE (1e9 m) are now refused up front.
     """
     config = PlannerConfig(max_iterations=200, timeout=5.0)
     with np.errstate(all='ignore'):
         result = plan(start, goal, obstacles, config)
-    assert isinstance(result.status, PlanStatus)
-    if result.success:
-        assert_valid_success(result, start, goal, obstacles, config)
-    else:
-        assert_typed_failure(result)
+    assert_typed_failure(result, PlanStatus.INVALID_INPUT)
+    assert 'must lie within' in result.message
 
 
 def test_array_method_does_not_raise():
     """
-    CORE BUG (minor): a numpy array as method raises ValueError out of plan().
+    A numpy array as method is INVALID_INPUT.
 
-    ``method not in METHODS`` compares the array element-wise and asks for its truth value.
+    ``method not in METHODS`` used to compare the array element-wise and raise ValueError
+    asking for its truth value.
     """
     result = plan((0.0, 0.0), (1.0, 1.0), [], PlannerConfig(), np.array(['a', 'b']))
     assert_typed_failure(result, PlanStatus.INVALID_INPUT)

@@ -196,8 +196,8 @@ def configs(draw):
         world_bounds=WORLD, shortening=draw(st.sampled_from(SHORTENING_MODES)))
 
 
-# Pinned example (CORE BUG, see test_core_planner.test_large_goal_tolerance_arrival_...):
-# the arrival step from the start onto the goal 1.95 m away runs through the obstacle.
+# Pinned example (a regression, see test_core_planner.test_large_goal_tolerance_arrival_...):
+# the arrival step from the start onto the goal 1.95 m away used to run through the obstacle.
 @settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @example(scene=((1.0, 5.0), (2.95, 5.0), np.array([[2.3, 5.0, 0.3]]), WORLD),
          config=PlannerConfig(step_size=0.05, goal_tolerance=2.0, rho_0=0.3, dist_max=0.3,
@@ -249,8 +249,8 @@ method_like = st.one_of(st.sampled_from(METHODS), st.none(), st.text(max_size=8)
                         st.integers(), st.sampled_from(['Improved', 'dwa', '']))
 
 
-# Pinned examples (CORE BUG, see test_core_planner): an int beyond the float range raises
-# OverflowError, a numpy array as method raises ValueError.
+# Pinned examples (regressions, see test_core_planner): an int beyond the float range used to
+# raise OverflowError, a numpy array as method ValueError.
 @settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @example(start=(10 ** 400, 0), goal=(1.0, 1.0), obstacles=[],
          config=PlannerConfig(max_iterations=300, timeout=0.2), method='improved')
@@ -288,8 +288,8 @@ def test_degenerate_inputs_never_raise(start, goal, obstacles, config, method):
 finite = st.floats(allow_nan=False, allow_infinity=False)
 
 
-# Pinned examples (CORE BUG, see test_core_planner.test_overflowing_distance_is_no_success):
-# the first overflows goal - start into a NaN SUCCESS, the second raises OverflowError.
+# Pinned examples (regressions, see test_core_planner.test_overflowing_distance_is_no_success):
+# the first used to overflow goal - start into a NaN SUCCESS, the second to raise OverflowError.
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @example(start=(0.0, 1.7976931348623155e308), goal=(0.0, -3e292), obstacles=[],
          method='improved')
