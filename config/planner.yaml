@@ -35,7 +35,8 @@ apf_dwa_planner:
     # [xmin, ymin, xmax, ymax] with xmin < xmax and ymin < ymax
     world_bounds: []
     # Path shortening: paper (greedy pass of Section IV), farthest (jump to the farthest clear
-    # point), optimal (shortest subsequence). string: one of: paper, farthest, optimal
+    # point), optimal (shortest subsequence), taut (optimal pulled taut, vertices off the raw
+    # points). string: one of: paper, farthest, optimal, taut
     shortening: 'paper'
     # A local minimum is declared when a step returns within step_size/2 of one of this many
     # previous points. integer: 2 to 100000

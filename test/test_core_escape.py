@@ -1,22 +1,29 @@
 """
-Tests of the escape score of Section III.B (apf_dwa_planner.core.escape, eqs. 3-6).
+Tests of the escape circle of Section III.B (apf_dwa_planner.core.escape).
 
-The expected scores are worked out by hand in the tests. The fuzzy beta table (4) uses
-strict '>' as printed in the paper, so each boundary belongs to the lower row:
-heading 0 -> 1, 45 -> 1, 90 -> 2, 135 -> 3 and 180 -> 4.
+The score G of eqs. (3)-(6) is worked out by hand. The fuzzy beta table (4) uses strict '>'
+as printed in the paper, so each boundary belongs to the lower row: heading 0 -> 1, 45 -> 1,
+90 -> 2, 135 -> 3 and 180 -> 4. The scan of the circle (blocked arcs, first free candidate)
+is checked against brute force over the candidates. The escape's rules along real plans are
+in test_core_boundary.py.
 """
 
 import math
 
-from apf_dwa_planner.core import plan
-from apf_dwa_planner.core import PlannerConfig
 from apf_dwa_planner.core.escape import ALPHA
+from apf_dwa_planner.core.escape import ARC_SLACK
+from apf_dwa_planner.core.escape import arcs_mask
+from apf_dwa_planner.core.escape import blocked_by
+from apf_dwa_planner.core.escape import border_arcs
 from apf_dwa_planner.core.escape import candidate_directions
 from apf_dwa_planner.core.escape import evaluate_candidates
+from apf_dwa_planner.core.escape import first_blocked
+from apf_dwa_planner.core.escape import first_free
 from apf_dwa_planner.core.escape import fuzzy_beta
 from apf_dwa_planner.core.escape import heading_score
-from apf_dwa_planner.core.geometry import segments_clear
-from apf_dwa_planner.core.scenes import BUILTIN_SCENES
+from apf_dwa_planner.core.escape import turning_side
+from apf_dwa_planner.core.escape import wrap_angle
+from apf_dwa_planner.core.obstacles import DiscField
 import numpy as np
 import pytest
 
@@ -143,7 +150,7 @@ def test_candidate_directions():
 
 def independent_score(q, candidates, goal, obstacles, feasible, dist_max):
     """
-    G of eqs. (3)-(6), written out independently of the core (for the planner check).
+    G of eqs. (3)-(6), written out independently of the core.
 
     theta comes from the arccos of the normalised dot product (the core uses arctan2).
     """
@@ -160,91 +167,140 @@ def independent_score(q, candidates, goal, obstacles, feasible, dist_max):
     return np.where(feasible, score, -np.inf)
 
 
-ESCAPE_SCENES = ['collinear', 'potential_well', 'u_trap', 'narrow_gap', 'goal_enclosed_near',
-                 'paper_scene_1', 'paper_scene_4']
+# --- the scan of the circle ------------------------------------------------------------------
+
+SPACING = 2.0 * math.pi / 360
 
 
-@pytest.mark.parametrize('name', ESCAPE_SCENES)
-def test_escape_steps_are_the_best_candidates(name):
+@pytest.mark.parametrize('angle, expected', [
+    (0.0, 0.0), (math.pi, -math.pi), (-math.pi, -math.pi), (3.0 * math.pi, -math.pi),
+    (0.5, 0.5), (2.0 * math.pi + 0.5, 0.5), (-2.0 * math.pi - 0.5, -0.5),
+])
+def test_wrap_angle(angle, expected):
+    """Angles wrap into [-pi, pi)."""
+    assert wrap_angle(angle) == pytest.approx(expected, abs=1e-12)
+
+
+@pytest.mark.parametrize('arcs, start, turn, expected', [
+    ([], 0.3, 1, math.ceil(0.3 / SPACING)),               # nothing blocked: the next candidate
+    ([], 0.3, -1, math.floor(0.3 / SPACING)),
+    ([(0.0, 0.5)], 0.0, 1, 29),                            # 0.5 rad = 28.6 deg -> candidate 29
+    ([(0.0, 0.5)], 0.0, -1, 331),
+    ([(0.0, 0.5), (0.8, 0.4)], 0.0, 1, 69),                # chained arcs end at 1.2 rad
+    ([(0.0, 0.5), (0.8, 0.4)], 0.0, -1, 331),              # the other way only the first
+    ([(math.pi, 0.1)], math.pi, 1, 186),                   # across the wrap at pi
+    ([(0.0, math.radians(10.0))], 0.0, 1, 11),             # an edge on a candidate is skipped
+])
+def test_first_free_hand_cases(arcs, start, turn, expected):
+    """The first candidate outside every (open, slightly widened) arc in the scan order."""
+    assert first_free(arcs, start, turn, 360) == expected
+
+
+def test_first_free_fully_blocked():
+    """Overlapping arcs that cover the circle leave no candidate."""
+    arcs = [(k * 1.0, 0.6) for k in range(7)]
+    assert first_free(arcs, 0.0, 1, 360) is None
+    assert first_free([(0.0, math.pi)], 0.0, -1, 360) is None
+
+
+def test_first_free_matches_brute_force():
+    """Against a scan over all 360 candidates in order, for random arcs."""
+    rng = np.random.default_rng(5)
+    angles = np.arange(360) * SPACING
+    for _ in range(300):
+        arcs = [(rng.uniform(-4, 4), rng.uniform(0.0, 0.9)) for _ in range(rng.integers(0, 5))]
+        start = rng.uniform(-4.0, 4.0)
+        turn = int(rng.choice([-1, 1]))
+        blocked = arcs_mask(arcs, 360)
+        first = math.ceil(start / SPACING) if turn > 0 else math.floor(start / SPACING)
+        order = [(first + turn * i) % 360 for i in range(360)]
+        expected = next((k for k in order if not blocked[k]), None)
+        assert first_free(arcs, start, turn, 360) == expected
+        for k in range(0, 360, 7):
+            assert (blocked_by(arcs, angles[k]) is not None) == blocked[k]
+
+
+def test_first_blocked():
+    """Turning from a free direction, the first blocked one is just past an arc's near edge."""
+    arcs = [(1.0, 0.2), (-1.0, 0.3)]
+    assert first_blocked(arcs, 0.0, 1, math.pi / 2) == pytest.approx(0.8, abs=1e-6)
+    assert first_blocked(arcs, 0.0, -1, math.pi / 2) == pytest.approx(-0.7, abs=1e-6)
+    assert first_blocked(arcs, 0.0, 1, 0.5) is None            # beyond the span
+    assert first_blocked(arcs, 1.05, 1, 0.5) == 1.05           # already blocked
+
+
+def test_border_arcs_are_the_steps_that_leave_the_world():
+    """A candidate lies in a border arc exactly when its step ends outside the rectangle."""
+    bounds = (0.0, 0.0, 10.0, 10.0)
+    candidates = candidate_directions(360)
+    rng = np.random.default_rng(2)
+    points = [complex(0.03, 5.0), complex(9.95, 9.99), complex(5.0, 5.0), complex(0.0, 0.0)]
+    points += [complex(*p) for p in rng.uniform(0.0, 0.2, (20, 2))]
+    for q in points:
+        arcs = border_arcs(q, 0.1, bounds)
+        ends = np.array([q.real, q.imag]) + 0.1 * candidates
+        outside = ((ends[:, 0] < 0) | (ends[:, 0] > 10) | (ends[:, 1] < 0) | (ends[:, 1] > 10))
+        blocked = arcs_mask(arcs, 360)
+        angles = np.arange(360) * SPACING
+        # Away from the arcs' edges (within the slack) the two agree exactly.
+        edge = np.zeros(360, dtype=bool)
+        for centre, half_width in arcs:
+            offset = np.abs((angles - centre + math.pi) % (2 * math.pi) - math.pi)
+            edge |= np.abs(offset - half_width) < 2 * ARC_SLACK
+        np.testing.assert_array_equal(blocked[~edge], outside[~edge])
+    assert border_arcs(complex(5.0, 5.0), 0.1, None) == []
+
+
+def capsule_blocked(q, direction, length, obstacles, margin):
+    """Whether the step from q of ``length`` along ``direction`` comes within margin."""
+    a = np.array([q.real, q.imag])
+    b = a + length * np.array([math.cos(direction), math.sin(direction)])
+    ab = b - a
+    t = np.clip(((obstacles[:, :2] - a) @ ab) / (ab @ ab), 0.0, 1.0)
+    closest = a + t[:, None] * ab
+    dist = np.hypot(*(obstacles[:, :2] - closest).T)
+    return bool(np.any(dist < obstacles[:, 2] + margin))
+
+
+@pytest.mark.parametrize('seed', range(20))
+def test_blocked_arcs_are_exact(seed):
+    """A direction lies in a disc's arc exactly when that step breaks the margin."""
+    rng = np.random.default_rng(seed)
+    obstacles = np.column_stack([rng.uniform(-1, 1, (6, 2)), rng.uniform(0.05, 0.4, 6)])
+    margin, length = rng.uniform(0.0, 0.3), rng.uniform(0.05, 0.8)
+    field = DiscField(obstacles, reach=5.0, skin=1.0)
+    q = complex(*rng.uniform(-1.5, 1.5, 2))
+    field.update(q)
+    if field.clearance(q) < margin:
+        return                                       # the walk never stands there
+    arcs = field.blocked_arcs(q, length, margin)
+    for direction in np.linspace(-math.pi, math.pi, 720, endpoint=False):
+        inside = any(abs(wrap_angle(direction - c)) < w for c, w in arcs)
+        near_edge = any(abs(abs(wrap_angle(direction - c)) - w) < 1e-7 for c, w in arcs)
+        if not near_edge:
+            assert inside == capsule_blocked(q, direction, length, obstacles, margin), \
+                (seed, direction)
+
+
+def test_turning_side_hand_case():
     """
-    Every forward escape step of a plan goes to an argmax of G among feasible candidates.
+    The score picks the side of the goal line where the best feasible candidate lies.
 
-    At each escape step the 360 candidates on the circle of radius step_size are scored by
-    an independent implementation; feasible means a clearance >= safety_margin, inside the
-    world, a segment passing the rectangle test and not within step_size of a point an
-    escape has stood on so far (the documented tabu), and two steps from the older ones where
-    some candidate can (the lane spacing). Steps back onto an earlier point (the
-    documented backtracking out of a dead end) and the final step onto the goal are skipped.
+    From the origin with the goal along +x, candidates within 60 degrees of +x are blocked
+    and so are those within 80 degrees of -60 degrees (an obstacle reaching further down):
+    the best free candidate, heading towards the goal, is the one just above +60 degrees.
     """
-    scene = BUILTIN_SCENES[name]
-    config = PlannerConfig(world_bounds=scene.world_bounds)
-    result = plan(scene.start, scene.goal, scene.obstacles, config)
-    assert result.success and result.escapes
-    raw = result.raw_path
-    obstacles = scene.obstacles
-    xmin, ymin, xmax, ymax = scene.world_bounds
-    angles = np.arange(360) * (2.0 * math.pi / 360)
-    circle = config.step_size * np.stack([np.cos(angles), np.sin(angles)], axis=1)
-    checked = 0
-    for escape in result.escapes:
-        for k in range(escape.start_index, escape.end_index):
-            if k + 1 == len(raw) - 1:
-                continue                      # arrival onto the goal
-            earlier = raw[:k + 1]
-            if np.any(np.all(earlier == raw[k + 1], axis=1)):
-                continue                      # a step back out of a dead end
-            stood = [j for e in result.escapes if e.start_index <= k
-                     for j in range(e.start_index, min(e.end_index, k) + 1)]
-            explored = raw[stood]
-            q = raw[k]
-            candidates = q + circle
-            clearance = np.min(np.hypot(candidates[:, None, 0] - obstacles[:, 0],
-                                        candidates[:, None, 1] - obstacles[:, 1])
-                               - obstacles[:, 2], axis=1)
-            gap = np.min(np.hypot(candidates[:, None, 0] - explored[:, 0],
-                                  candidates[:, None, 1] - explored[:, 1]), axis=1)
-            inside = ((candidates[:, 0] >= xmin) & (candidates[:, 0] <= xmax)
-                      & (candidates[:, 1] >= ymin) & (candidates[:, 1] <= ymax))
-            feasible = ((clearance >= config.safety_margin) & inside
-                        & (gap >= config.step_size * (1 - 1e-6)))
-            feasible &= segments_clear(q, candidates, obstacles, config.safety_margin)
-            # Lane spacing: keep two steps from escape points older than the last four path
-            # points, wherever some feasible candidate can.
-            older = raw[[j for j in stood if j < k + 1 - 4]]
-            if len(older):
-                lane_gap = np.min(np.hypot(candidates[:, None, 0] - older[:, 0],
-                                           candidates[:, None, 1] - older[:, 1]), axis=1)
-                spaced = feasible & (lane_gap >= 2.0 * config.step_size)
-                if spaced.any():
-                    feasible = spaced
-            score = independent_score(q, candidates, scene.goal, obstacles, feasible,
-                                      config.dist_max)
-            chosen = int(np.argmin(np.hypot(*(candidates - raw[k + 1]).T)))
-            assert np.hypot(*(candidates[chosen] - raw[k + 1])) < 1e-9, (name, k)
-            assert feasible[chosen], (name, k)
-            assert score[chosen] >= np.max(score) - 1e-9, (name, k)
-            checked += 1
-    assert checked >= len(result.escapes)
-
-
-@pytest.mark.parametrize('name', ['collinear', 'potential_well', 'u_trap', 'narrow_gap'])
-def test_escape_steps_are_feasible(name):
-    """Every escape step is step_size long and keeps the safety margin."""
-    scene = BUILTIN_SCENES[name]
-    config = PlannerConfig(world_bounds=scene.world_bounds)
-    result = plan(scene.start, scene.goal, scene.obstacles, config)
-    assert result.success and result.escapes
-    raw = result.raw_path
-    for escape in result.escapes:
-        assert 0 <= escape.start_index < escape.end_index < len(raw)
-        assert escape.steps == escape.end_index - escape.start_index
-        np.testing.assert_array_equal(escape.point, raw[escape.start_index])
-        assert escape.reason in ('zero_force', 'oscillation', 'blocked')
-        for i in range(escape.start_index, escape.end_index):
-            step = np.hypot(*(raw[i + 1] - raw[i]))
-            assert step <= max(config.step_size, config.goal_tolerance) + 1e-9
-        pts = raw[escape.start_index:escape.end_index + 1]
-        clearance = np.min(np.hypot(pts[:, None, 0] - scene.obstacles[:, 0],
-                                    pts[:, None, 1] - scene.obstacles[:, 1])
-                           - scene.obstacles[:, 2], axis=1)
-        assert np.all(clearance >= config.safety_margin - 1e-9)
+    num = 360
+    directions = candidate_directions(num)
+    motion = 0.1 * (directions[:, 0] + 1j * directions[:, 1])
+    goal = 5.0 + 0j
+    to_goal = goal - motion
+    blocked = arcs_mask([(0.0, math.radians(60.0)), (math.radians(-60.0), math.radians(80.0))],
+                        num)
+    clearance = np.full(num, 1.0)
+    turn, best = turning_side(motion, to_goal, clearance, ~blocked, 2.0, goal)
+    assert turn == 1 and best == 61
+    # The mirror image (every direction reflected in the goal line) turns right.
+    turn, best = turning_side(motion.conjugate(), to_goal.conjugate(), clearance, ~blocked,
+                              2.0, goal)
+    assert turn == -1 and best == 61

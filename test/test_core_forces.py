@@ -3,7 +3,7 @@ Tests of apf_dwa_planner.core.forces: eqs. (1)-(2) and the classic repulsion.
 
 Expected values are computed by hand in the tables (Table I gains: k_att = 5, k_rep = 15,
 d_0 = 2 m, rho_0 = 2 m) and the forces are checked to be the negative gradients of the
-potentials by central finite differences. The planner's own inline force is checked against
+potentials by central finite differences. The planner's steps are checked against
 :func:`~apf_dwa_planner.core.forces.resultant_force` along real plans.
 """
 
@@ -16,6 +16,7 @@ from apf_dwa_planner.core.forces import attractive_potential
 from apf_dwa_planner.core.forces import repulsive_force
 from apf_dwa_planner.core.forces import repulsive_potential
 from apf_dwa_planner.core.forces import resultant_force
+import apf_dwa_planner.core.planner as planner
 from apf_dwa_planner.core.scenes import BUILTIN_SCENES
 import numpy as np
 import pytest
@@ -239,7 +240,7 @@ def test_force_balance_collinear():
     assert force[1] == 0.0
 
 
-# --- the planner's inline force ------------------------------------------------------------
+# --- the planner's APF step ------------------------------------------------------------------
 
 def apf_step_indices(result):
     """Return the i whose step raw[i] -> raw[i + 1] is an APF step (not escape, arrival)."""
@@ -251,6 +252,40 @@ def apf_step_indices(result):
     return [i for i in range(last) if i not in escape_steps]
 
 
+def expected_step(q, goal, obstacles, config):
+    """
+    Return the documented APF step from q, with the forces of resultant_force.
+
+    ``step_size`` along F(q); when F at the end of that step turns by more than 60 degrees
+    from F(q) (the cosine below planner.CHATTER), along the bisector of the two directions,
+    unless they are opposite.
+    """
+    def force(p):
+        return resultant_force(p, goal, obstacles, config.k_att, config.k_rep, config.d_0,
+                               config.rho_0)[0]
+
+    first = force(q)
+    first = first / np.hypot(*first)
+    ahead = force(q + config.step_size * first)
+    ahead = ahead / np.hypot(*ahead)
+    bisector = first + ahead
+    if first @ ahead < planner.CHATTER and np.hypot(*bisector) > planner.ZERO_FORCE:
+        return q + config.step_size * bisector / np.hypot(*bisector), True
+    return q + config.step_size * first, False
+
+
+def final_approach_start(raw, goal, config):
+    """Index from which the path runs straight onto the goal (the final approach)."""
+    k = len(raw) - 1
+    while k > 0:
+        move, towards = raw[k] - raw[k - 1], goal - raw[k - 1]
+        cross = move[0] * towards[1] - move[1] * towards[0]
+        if np.hypot(*towards) > config.d_0 or abs(cross) > 1e-9:
+            break
+        k -= 1
+    return k
+
+
 PLANS = [(name, scene.start, scene.goal, scene.obstacles, scene.world_bounds)
          for name, scene in sorted(BUILTIN_SCENES.items())]
 PLANS += [('open', (0.0, 0.0), (6.0, 1.0), [], ()),
@@ -260,33 +295,73 @@ PLANS += [('open', (0.0, 0.0), (6.0, 1.0), [], ()),
 @pytest.mark.parametrize('name, start, goal, obstacles, bounds', PLANS,
                          ids=[p[0] for p in PLANS])
 def test_planner_steps_follow_resultant_force(name, start, goal, obstacles, bounds):
-    """Every APF step of a plan goes step_size along the normalised resultant_force."""
+    """Every APF step of a plan is the documented step along resultant_force."""
     config = PlannerConfig(world_bounds=bounds)
     result = plan(start, goal, obstacles, config, method='improved')
     raw = result.raw_path
+    goal = np.asarray(goal, float)
     obstacles = np.asarray(obstacles, dtype=float).reshape(-1, 3)
-    indices = apf_step_indices(result)
-    first_escape = result.escapes[0].start_index if result.escapes else len(raw) - 1
+    approach = final_approach_start(raw, goal, config)
+    indices = [i for i in apf_step_indices(result) if i < approach]
+    first_escape = result.escapes[0].start_index if result.escapes else approach
     assert len([i for i in indices if i < first_escape]) >= min(first_escape, 5)
     for i in indices:
-        force = resultant_force(raw[i], np.asarray(goal, float), obstacles, config.k_att,
-                                config.k_rep, config.d_0, config.rho_0)[0]
-        step = raw[i + 1] - raw[i]
-        assert np.hypot(*step) == pytest.approx(config.step_size, abs=1e-9), (name, i)
-        np.testing.assert_allclose(step / np.hypot(*step), force / np.hypot(*force),
-                                   atol=1e-9, err_msg=f'{name}: step {i}')
+        expected, _ = expected_step(raw[i], goal, obstacles, config)
+        np.testing.assert_allclose(raw[i + 1], expected, atol=1e-9, err_msg=f'{name}: {i}')
 
 
 def test_classic_steps_follow_resultant_force():
-    """The classic method's steps also follow the resultant force until it stops."""
+    """The classic method's steps follow the same rule until it stops."""
     scene = BUILTIN_SCENES['u_trap']
     config = PlannerConfig(world_bounds=scene.world_bounds)
     result = plan(scene.start, scene.goal, scene.obstacles, config, method='classic')
     raw = result.raw_path
     assert len(raw) > 10
     for i in range(len(raw) - 1):
-        force = resultant_force(raw[i], scene.goal, scene.obstacles, config.k_att,
-                                config.k_rep, config.d_0, config.rho_0)[0]
-        step = raw[i + 1] - raw[i]
-        np.testing.assert_allclose(step / np.hypot(*step), force / np.hypot(*force),
-                                   atol=1e-9)
+        expected, _ = expected_step(raw[i], scene.goal, scene.obstacles, config)
+        np.testing.assert_allclose(raw[i + 1], expected, atol=1e-9)
+
+
+def test_steps_in_a_valley_are_corrected():
+    """
+    Between two obstacles the fixed step would zig-zag across the valley floor.
+
+    The correction takes the bisector there, so consecutive APF steps never turn by more
+    than 90 degrees, while some steps of the plan do use the bisector.
+    """
+    obstacles = np.array([(4.0, 4.3, 0.5), (4.0, 5.7, 0.5), (5.0, 4.2, 0.5),
+                          (5.0, 5.8, 0.5)])
+    start, goal = (1.0, 5.05), (9.0, 5.0)
+    config = PlannerConfig(world_bounds=(0.0, 0.0, 10.0, 10.0))
+    result = plan(start, goal, obstacles, config, method='improved')
+    raw = result.raw_path
+    indices = apf_step_indices(result)
+    corrected = [expected_step(raw[i], np.asarray(goal), obstacles, config)[1]
+                 for i in indices]
+    assert any(corrected)
+    moves = np.diff(raw, axis=0)
+    for i, j in zip(indices, indices[1:]):
+        if j == i + 1:
+            assert moves[i] @ moves[j] > 0.0, i
+
+
+def test_field_potential_is_the_sum_of_the_kernels():
+    """Check DiscField's potential and probe against the array functions of this module."""
+    from apf_dwa_planner.core.obstacles import DiscField
+    obstacles = np.array([[3.0, 0.5, 0.5], [5.0, -1.0, 0.7], [20.0, 20.0, 1.0]])
+    field = DiscField(obstacles, reach=5.0, skin=100.0)
+    rng = np.random.default_rng(3)
+    for point in rng.uniform(-1.0, 9.0, (40, 2)):
+        if np.min(np.hypot(*(obstacles[:, :2] - point).T) - obstacles[:, 2]) <= 0.05:
+            continue
+        q = complex(*point)
+        field.update(q)
+        potential = field.repulsive_potential(q, K_REP, 1.0 / RHO_0)
+        assert potential == pytest.approx(
+            repulsive_potential(point, obstacles, K_REP, RHO_0)[0], rel=1e-12, abs=1e-12)
+        clear, force = field.probe(q, K_REP, 1.0 / RHO_0)
+        expected = repulsive_force(point, obstacles, K_REP, RHO_0)[0]
+        assert force.real == pytest.approx(expected[0], rel=1e-12, abs=1e-12)
+        assert force.imag == pytest.approx(expected[1], rel=1e-12, abs=1e-12)
+        surface = np.min(np.hypot(*(obstacles[:, :2] - point).T) - obstacles[:, 2])
+        assert clear == pytest.approx(min(surface, 5.0), abs=1e-12)

@@ -505,24 +505,6 @@ def test_timeout_bounds_the_shortening(monkeypatch):
     assert len(result.raw_path) > 2        # the explored walk is kept for display
 
 
-def test_walk_potential_matches_the_reference_fields():
-    """The planner's inlined potential (the escape-end test) equals eq. (1) + U_rep of forces."""
-    from apf_dwa_planner.core.forces import attractive_potential
-    from apf_dwa_planner.core.forces import repulsive_potential
-    from apf_dwa_planner.core.planner import _Walk
-    obstacles = np.array([[3.0, 0.5, 0.5], [5.0, -1.0, 0.7], [20.0, 20.0, 1.0]])
-    config = PlannerConfig()
-    goal = np.array([8.0, 0.0])
-    rng = np.random.default_rng(3)
-    for point in rng.uniform(-1.0, 9.0, (40, 2)):
-        if np.min(np.hypot(*(obstacles[:, :2] - point).T) - obstacles[:, 2]) <= 0.05:
-            continue
-        walk = _Walk(point, goal, obstacles, config, improved=True)
-        expected = (attractive_potential(point, goal, config.k_att, config.d_0)[0]
-                    + repulsive_potential(point, obstacles, config.k_rep, config.rho_0)[0])
-        assert walk.potential() == pytest.approx(expected, rel=1e-12, abs=1e-12)
-
-
 def test_huge_integer_coordinate_is_invalid_input():
     """A Python int beyond the float range is INVALID_INPUT (it used to raise OverflowError)."""
     result = plan((10 ** 400, 0), (1.0, 1.0))

@@ -98,7 +98,15 @@ def check_result(result, start, goal, obstacles, config):
         assert np.all((raw[:, 0] >= xmin) & (raw[:, 0] <= xmax)
                       & (raw[:, 1] >= ymin) & (raw[:, 1] <= ymax))
     assert short[0].tolist() == raw[0].tolist() and short[-1].tolist() == raw[-1].tolist()
-    assert is_subsequence(short, raw)
+    if config.shortening == 'taut':
+        # Taut vertices may leave the raw points; they keep the margin themselves.
+        assert np.all(clearance(short, obstacles) >= config.safety_margin - 1e-9)
+        if config.bounds is not None:
+            xmin, ymin, xmax, ymax = config.bounds
+            assert np.all((short[:, 0] >= xmin) & (short[:, 0] <= xmax)
+                          & (short[:, 1] >= ymin) & (short[:, 1] <= ymax))
+    else:
+        assert is_subsequence(short, raw)
     if len(short) > 1:
         assert segments_clear(short[:-1], short[1:], obstacles, config.safety_margin).all()
     short_length = float(np.sum(np.hypot(*np.diff(short, axis=0).T)))

@@ -10,6 +10,7 @@ import itertools
 import math
 
 from apf_dwa_planner.core.config import SHORTENING_MODES
+from apf_dwa_planner.core.shortening import INDEX_MODES
 from apf_dwa_planner.core.shortening import shortcut_indices
 from apf_dwa_planner.core.shortening import shorten_path
 from hypothesis import given
@@ -156,7 +157,7 @@ def test_modes_against_references_and_lengths(seed):
     """Check paper and farthest against the literal references; optimal <= both <= raw."""
     rng = np.random.default_rng(seed)
     path, obstacles = random_case(rng, int(rng.integers(3, 40)), int(rng.integers(0, 8)))
-    kept = {mode: shortcut_indices(path, obstacles, MARGIN, mode) for mode in SHORTENING_MODES}
+    kept = {mode: shortcut_indices(path, obstacles, MARGIN, mode) for mode in INDEX_MODES}
     assert kept['paper'] == paper_reference(path, obstacles)
     assert kept['farthest'] == farthest_reference(path, obstacles)
     lengths = {mode: length(path[idx]) for mode, idx in kept.items()}
@@ -185,7 +186,7 @@ def test_optimal_is_the_shortest_subsequence(seed):
                        min_size=1, max_size=25),
        circles=st.lists(st.tuples(st.floats(0.0, 10.0), st.floats(0.0, 10.0),
                                   st.floats(0.05, 1.5)), max_size=6),
-       mode=st.sampled_from(SHORTENING_MODES))
+       mode=st.sampled_from(INDEX_MODES))
 def test_shortening_properties(points, circles, mode):
     """Any path: endpoints kept, a subsequence, never longer, only accepted shortcuts."""
     path = np.array(points, dtype=float)
@@ -205,7 +206,7 @@ def test_shortening_properties(points, circles, mode):
 
 # --- small inputs and validation -----------------------------------------------------------
 
-@pytest.mark.parametrize('mode', SHORTENING_MODES)
+@pytest.mark.parametrize('mode', INDEX_MODES)
 def test_short_paths(mode):
     """One point stays one point, two points stay two, an empty path stays empty."""
     obstacles = np.array([[0.5, 0.0, 0.1]])
@@ -229,8 +230,11 @@ def test_invalid_mode(mode):
 
 
 def test_modes_constant():
-    """The three documented modes, the paper's first."""
-    assert SHORTENING_MODES == ('paper', 'farthest', 'optimal')
+    """The four documented modes, the paper's first; taut's vertices are no raw points."""
+    assert SHORTENING_MODES == ('paper', 'farthest', 'optimal', 'taut')
+    assert INDEX_MODES == ('paper', 'farthest', 'optimal')
+    with pytest.raises(ValueError):
+        shortcut_indices(ZIGZAG, ZIGZAG_OBSTACLES, MARGIN, 'taut')
 
 
 @pytest.mark.parametrize('mode', SHORTENING_MODES)
@@ -238,10 +242,70 @@ def test_clear_straight_path_shortens_to_its_end_points(mode):
     """Collinear raw points with nothing in the way leave just start and goal, in every mode."""
     path = np.stack([np.linspace(0.0, 7.3, 74), np.linspace(0.0, 2.1, 74)], axis=1)
     obstacles = np.array([[3.0, 5.0, 0.5]])
-    np.testing.assert_array_equal(shortcut_indices(path, obstacles, 0.2, mode), [0, 73])
+    np.testing.assert_array_equal(shorten_path(path, obstacles, 0.2, mode), path[[0, 73]])
 
 
 def test_optimal_prefers_the_direct_shortcut_on_a_tie():
     """A detour through a collinear point is as long as the shortcut: no extra vertex."""
     path = np.array([[0.0, 0.0], [0.1, 0.0], [0.3, 0.0], [0.6, 0.0], [1.0, 0.0]])
     assert shortcut_indices(path, np.zeros((0, 3)), 0.2, 'optimal') == [0, 4]
+
+
+# --- taut ----------------------------------------------------------------------------------
+
+def around_a_disc(n, r, margin, clearance):
+    """Return a raw path from (-3, 0) over a disc at the origin to (3, 0), hugging it."""
+    angles = np.linspace(math.pi, 0.0, n)
+    arc = np.stack([np.cos(angles), np.sin(angles)], axis=1) * (r + margin + clearance)
+    return np.vstack([[[-3.0, 0.0]], arc, [[3.0, 0.0]]])
+
+
+def tangent_arc_length(distance, radius):
+    """Shortest way from (-distance, 0) to (distance, 0) round a disc of ``radius``."""
+    tangent = math.sqrt(distance ** 2 - radius ** 2)
+    wrapped = math.pi - 2.0 * math.acos(radius / distance)
+    return 2.0 * tangent + radius * wrapped
+
+
+@pytest.mark.parametrize('clearance', [0.05, 0.3, 1.0])
+def test_taut_wraps_a_disc_like_a_string(clearance):
+    """
+    Round one disc the taut path is within 0.5 % of the tangent-arc-tangent optimum.
+
+    It cannot be shorter than the exact optimum with the margin, and each of its segments
+    and vertices keeps the margin (with the independent rectangle distance).
+    """
+    r = 0.5
+    obstacles = np.array([[0.0, 0.0, r]])
+    path = around_a_disc(40, r, MARGIN, clearance)
+    taut = shorten_path(path, obstacles, MARGIN, 'taut')
+    best = tangent_arc_length(3.0, r + MARGIN)
+    assert best - 1e-9 <= length(taut) <= 1.005 * best
+    optimal = path[shortcut_indices(path, obstacles, MARGIN, 'optimal')]
+    assert length(taut) <= length(optimal) + 1e-12
+    np.testing.assert_array_equal(taut[[0, -1]], path[[0, -1]])
+    for a, b in zip(taut[:-1], taut[1:]):
+        assert rect_distance((0.0, 0.0), a, b, MARGIN) >= r
+    assert np.all(np.hypot(*taut.T) >= r + MARGIN)
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 10 ** 6))
+def test_taut_properties(seed):
+    """Random clear paths: taut keeps the ends, is no longer than optimal, and stays clear."""
+    rng = np.random.default_rng(seed)
+    path, obstacles = random_case(rng, int(rng.integers(3, 30)), int(rng.integers(0, 8)))
+    # Keep only obstacles the path clears, so that its own steps are accepted.
+    keep = [k for k, (x, y, r) in enumerate(obstacles)
+            if all(rect_distance((x, y), a, b, MARGIN) >= r for a, b in zip(path, path[1:]))
+            and np.min(np.hypot(path[:, 0] - x, path[:, 1] - y)) >= r + MARGIN]
+    obstacles = obstacles[keep]
+    taut = shorten_path(path, obstacles, MARGIN, 'taut')
+    optimal = shorten_path(path, obstacles, MARGIN, 'optimal')
+    np.testing.assert_array_equal(taut[[0, -1]], path[[0, -1]])
+    assert length(taut) <= length(optimal) + 1e-9
+    for a, b in zip(taut[:-1], taut[1:]):
+        for x, y, r in obstacles:
+            assert rect_distance((x, y), a, b, MARGIN) >= r - 1e-12
+    for x, y, r in obstacles:
+        assert np.all(np.hypot(taut[:, 0] - x, taut[:, 1] - y) >= r + MARGIN - 1e-12)

@@ -31,7 +31,6 @@ from ros_harness import other_domain
 from ros_harness import PARAMS_FILE
 from ros_harness import PlannerProcess
 from ros_harness import probe_in
-from ros_harness import ring
 from ros_harness import STARTUP_TIMEOUT
 
 MEMORY_GROWTH_LIMIT = 10 * 1024  # kB over 2,000 goals after the warm-up
@@ -291,17 +290,18 @@ def test_bad_start_up_value_exits_with_one_error_line(bad_start_runs, case):
     assert_one_error_line(text, words)
 
 
-def test_sigint_while_planning_an_enclosed_goal_exits_cleanly(tmp_path, domain, probe):
-    """An enclosed goal with a huge budget keeps the node busy; SIGINT still ends it at once."""
-    walls = ring((5.0, 5.0), 1.5, 16, 0.5)
-    flat = ', '.join(f'{v!r}' for v in walls.reshape(-1).tolist())
+def test_sigint_while_planning_a_long_walk_exits_cleanly(tmp_path, domain, probe):
+    """
+    A goal 100 km away with a huge budget keeps the node busy; SIGINT still ends it at once.
+
+    (An enclosed goal no longer serves: the escape reports it within milliseconds.)
+    """
     with PlannerProcess(tmp_path, domain, '--params-file', str(PARAMS_FILE),
-                        '-p', 'timeout:=600.0', '-p', 'max_iterations:=10000000',
-                        '-p', f'static_obstacles:=[{flat}]') as proc:
+                        '-p', 'timeout:=600.0', '-p', 'max_iterations:=10000000') as proc:
         probe.wait_ready(proc)
         idle = cpu_seconds(proc.pid)
-        probe.send_goal(5.0, 5.0)
-        # The idle node uses almost no CPU; a busy one is planning (the escape search).
+        probe.send_goal(100000.0, 0.0)
+        # The idle node uses almost no CPU; a busy one is planning (a million APF steps).
         probe.spin_until(lambda: cpu_seconds(proc.pid) > idle + 0.5, 'the plan to run',
                          proc=proc)
         assert probe.status == []  # still planning: no answer yet

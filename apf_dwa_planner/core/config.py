@@ -14,7 +14,7 @@ from dataclasses import dataclass, field, fields
 import math
 from typing import Any, Optional, Tuple
 
-SHORTENING_MODES: Tuple[str, ...] = ('paper', 'farthest', 'optimal')
+SHORTENING_MODES: Tuple[str, ...] = ('paper', 'farthest', 'optimal', 'taut')
 
 
 @dataclass(frozen=True)
@@ -156,7 +156,8 @@ class PlannerConfig:
         (), 'double_array', 'World rectangle [xmin, ymin, xmax, ymax]; empty for none', 'm')
     shortening: str = _param(
         'paper', 'string', 'Path shortening: paper (greedy pass of Section IV), farthest '
-        '(jump to the farthest clear point), optimal (shortest subsequence)', '',
+        '(jump to the farthest clear point), optimal (shortest subsequence), taut (optimal '
+        'pulled taut, vertices off the raw points)', '',
         choices=SHORTENING_MODES)
     oscillation_window: int = _param(
         20, 'integer', 'A local minimum is declared when a step returns within '

@@ -1,16 +1,34 @@
 """
-DWA-style evaluation of escape candidates at a local minimum (Section III.B, eqs. 3-6).
+The escape circle of Section III.B: its candidates, their score (eqs. 3-6) and the scan.
 
-At a local minimum the robot scores ``num_candidates`` points on the circle of radius
-``step_size`` around itself and moves to the best feasible one.
+At a local minimum the paper scores ``num_candidates`` points on the circle of radius
+``step_size`` around the robot with ``G = alpha * heading + beta * dist`` and moves to the
+best one. The planner keeps that circle and that score for the choice it makes at the
+obstacle (which way to turn, :func:`turning_side`), then follows the obstacle's boundary by
+scanning the same circle for its first free candidate (:func:`first_free`). Directions are
+angles in rad, counter-clockwise from +x; candidate ``k`` lies at ``2 pi k / num_candidates``.
 """
 
 from __future__ import annotations
+
+import math
+from typing import List, Optional, Sequence, Tuple
 
 from apf_dwa_planner.core.geometry import BoolArray
 from apf_dwa_planner.core.geometry import FloatArray
 import numpy as np
 import numpy.typing as npt
+
+Arc = Tuple[float, float]
+"""An open arc of blocked directions: (centre angle, half-width), in rad."""
+
+TWO_PI = 2.0 * math.pi
+
+ARC_SLACK = 1e-6
+"""Angle in rad by which every blocked arc is widened: a direction outside the widened arcs
+keeps the margin by about ``1e-6`` times the distance to the obstacle, far beyond rounding
+(the arcs' formulas lose at most about 1e-8 rad near tangency), and far below the candidates'
+spacing (1 degree is 1.7e-2 rad)."""
 
 ALPHA = 1.0
 """Weight alpha of the heading term, fixed to 1 by the paper (Section III.B)."""
@@ -147,3 +165,218 @@ def evaluate_candidates(heading: FloatArray, dist: FloatArray, feasible: BoolArr
     if dist_sum > 0.0:
         score += beta * clamped * (1.0 / dist_sum)
     return np.where(feasible, score, -np.inf)
+
+
+def wrap_angle(angle: float) -> float:
+    """Return ``angle`` wrapped into [-pi, pi) rad."""
+    return (angle + math.pi) % TWO_PI - math.pi
+
+
+def blocked_by(arcs: Sequence[Arc], angle: float) -> Optional[Arc]:
+    """
+    Return the first arc that contains the direction ``angle``, or ``None`` when it is free.
+
+    Parameters
+    ----------
+    arcs : sequence of (float, float)
+        Open arcs (centre, half-width) in rad, widened by :data:`ARC_SLACK`.
+    angle : float
+        Direction in rad.
+
+    Returns
+    -------
+    (float, float) or None
+        The blocking arc.
+
+    """
+    for arc in arcs:
+        if abs(wrap_angle(angle - arc[0])) < arc[1] + ARC_SLACK:
+            return arc
+    return None
+
+
+def first_free(arcs: Sequence[Arc], start: float, turn: int, num_candidates: int
+               ) -> Optional[int]:
+    """
+    Index of the first candidate outside every arc, scanning from ``start`` by ``turn``.
+
+    The scan starts at the candidate at or next after ``start`` in the scan direction
+    (counter-clockwise for ``turn = +1``, clockwise for ``-1``) and jumps over blocked arcs,
+    so its cost grows with the number of arcs, not of candidates.
+
+    Parameters
+    ----------
+    arcs : sequence of (float, float)
+        Open blocked arcs (centre, half-width) in rad.
+    start : float
+        Direction in rad where the scan begins.
+    turn : {+1, -1}
+        Scan direction.
+    num_candidates : int
+        Candidates on the circle.
+
+    Returns
+    -------
+    int or None
+        The candidate index in ``[0, num_candidates)``, or ``None`` when every candidate is
+        blocked.
+
+    """
+    spacing = TWO_PI / num_candidates
+    position = start / spacing
+    k = math.ceil(position) if turn > 0 else math.floor(position)
+    travelled = 0
+    while travelled <= num_candidates:
+        arc = blocked_by(arcs, k * spacing)
+        if arc is None:
+            return k % num_candidates
+        centre, half_width = arc
+        half_width += ARC_SLACK
+        if half_width >= math.pi:
+            return None
+        # Jump to the first candidate strictly beyond the arc's edge in the scan direction.
+        offset = wrap_angle(k * spacing - centre)
+        edge = (half_width - offset) if turn > 0 else (half_width + offset)
+        jump = max(1, math.floor(edge / spacing) + 1)
+        k += turn * jump
+        travelled += jump
+    return None
+
+
+def first_blocked(arcs: Sequence[Arc], start: float, turn: int, span: float
+                  ) -> Optional[float]:
+    """
+    Return the first blocked direction met turning from ``start`` by ``turn`` within ``span``.
+
+    Parameters
+    ----------
+    arcs : sequence of (float, float)
+        Open blocked arcs (centre, half-width) in rad.
+    start : float
+        Direction in rad where the turn begins.
+    turn : {+1, -1}
+        Turning direction (+1 counter-clockwise).
+    span : float
+        Largest turn in rad.
+
+    Returns
+    -------
+    float or None
+        A direction inside a blocked arc (just past its edge), or ``None``.
+
+    """
+    best = None
+    for centre, half_width in arcs:
+        half_width += ARC_SLACK
+        offset = wrap_angle(turn * (centre - start))       # how far ahead the centre lies
+        if abs(offset) < half_width:
+            return start                                   # already blocked
+        reach = (offset - half_width) % TWO_PI              # turn to the arc's near edge
+        if reach <= span and (best is None or reach < best):
+            best = reach
+    if best is None:
+        return None
+    return start + turn * (best + 1e-9)
+
+
+def arcs_mask(arcs: Sequence[Arc], num_candidates: int) -> BoolArray:
+    """
+    Which candidates lie inside some arc.
+
+    Parameters
+    ----------
+    arcs : sequence of (float, float)
+        Open blocked arcs (centre, half-width) in rad.
+    num_candidates : int
+        Candidates on the circle.
+
+    Returns
+    -------
+    ndarray of bool, shape (num_candidates,)
+        ``True`` where the candidate is blocked.
+
+    """
+    angles = np.arange(num_candidates) * (TWO_PI / num_candidates)
+    blocked = np.zeros(num_candidates, dtype=bool)
+    for centre, half_width in arcs:
+        offset = (angles - centre + math.pi) % TWO_PI - math.pi
+        blocked |= np.abs(offset) < half_width + ARC_SLACK
+    return blocked
+
+
+def turning_side(motion: npt.NDArray[np.complex128], to_goal: npt.NDArray[np.complex128],
+                 clearance: FloatArray, feasible: BoolArray, dist_max: float,
+                 goal_direction: complex) -> Tuple[int, int]:
+    """
+    Which way to turn at an obstacle: towards the candidate with the best score G.
+
+    The paper's score of eqs. (3)-(6) is evaluated on the escape circle; the robot turns to
+    the side of the goal direction on which the best feasible candidate lies. A best
+    candidate exactly on the goal line (ahead or behind) turns left.
+
+    Parameters
+    ----------
+    motion : ndarray of complex, shape (K,)
+        Line l1 of every candidate: from the robot to it, in m.
+    to_goal : ndarray of complex, shape (K,)
+        Line l2: from every candidate to the goal, in m.
+    clearance : ndarray, shape (K,)
+        dist(x, y): clearance of every candidate in m.
+    feasible : ndarray of bool, shape (K,)
+        Which candidates may be chosen.
+    dist_max : float
+        Clamp of the dist term in m.
+    goal_direction : complex
+        Direction from the robot to the goal (any length).
+
+    Returns
+    -------
+    turn : int
+        +1 to turn left (counter-clockwise, the obstacle then on the right), -1 to turn right.
+    best : int
+        Index of the best candidate (argmax of G; the first one on ties).
+
+    """
+    score = evaluate_candidates(heading_degrees(motion, to_goal), clearance, feasible,
+                                dist_max)
+    best = int(np.argmax(score))
+    cross = (goal_direction.conjugate() * complex(motion[best])).imag
+    return (1 if cross >= 0.0 else -1), best
+
+
+def directions_list(num_candidates: int) -> List[complex]:
+    """Return the candidates' unit vectors as complex numbers (rows of candidate_directions)."""
+    d = candidate_directions(num_candidates)
+    return (d[:, 0] + 1j * d[:, 1]).tolist()
+
+
+def border_arcs(q: complex, length: float, bounds: Optional[Tuple[float, float, float, float]]
+                ) -> List[Arc]:
+    """
+    Directions in which a step of ``length`` from ``q`` would leave the world rectangle.
+
+    Parameters
+    ----------
+    q : complex
+        Robot position in m, inside the rectangle.
+    length : float
+        Step length in m.
+    bounds : tuple of float or None
+        ``(xmin, ymin, xmax, ymax)`` in m; ``None`` for an unbounded world.
+
+    Returns
+    -------
+    list of (float, float)
+        Open arcs (centre, half-width) in rad; a step along an arc's edge ends on the border,
+        which is inside.
+
+    """
+    if bounds is None:
+        return []
+    xmin, ymin, xmax, ymax = bounds
+    arcs = []
+    for room, centre in ((xmax - q.real, 0.0), (q.imag - ymin, -0.5 * math.pi),
+                         (q.real - xmin, math.pi), (ymax - q.imag, 0.5 * math.pi)):
+        if room < length:
+            arcs.append((centre, math.acos(max(-1.0, room / length))))
+    return arcs

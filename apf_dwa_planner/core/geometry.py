@@ -229,6 +229,64 @@ def rectangle_frames(start: ComplexArray, end: ComplexArray
     return mid, rotation, 0.5 * np.abs(delta)
 
 
+def fold_distance(local, half_length, half_width):
+    """
+    Distance d of eqs. (10)-(14) from a point given in a rectangle's frame to the rectangle.
+
+    The point (X_Obs1, Y_Obs1) of eq. (9) is folded into the first quadrant (eq. 10); with the
+    corner A = (half_length, half_width) of eq. (8) the four cases (a)-(d) of eqs. (11)-(14)
+    are the clamped distance ``hypot(max(X_Obs - X_A, 0), max(Y_Obs - Y_A, 0))``. Written
+    with arithmetic only, so the same formula serves one point (Python ``complex`` and
+    ``float``) and arrays (numpy, broadcast).
+
+    Parameters
+    ----------
+    local : complex or ndarray of complex
+        The obstacle centre P in the rectangle's frame, ``X_Obs1 + 1j * Y_Obs1``, in m.
+    half_length : float or ndarray
+        X_A = |O T_{i+k}| in m.
+    half_width : float
+        Y_A = |T_{i+k} A| in m.
+
+    Returns
+    -------
+    float or ndarray
+        d in m, 0 inside the rectangle; a segment collides with a circle of radius r when
+        ``d < r``.
+
+    """
+    dx = abs(local.real) - half_length                          # eq. (10), then X - X_A
+    dy = abs(local.imag) - half_width
+    dx = 0.5 * (dx + abs(dx))                                   # cases (a)-(d): max(., 0)
+    dy = 0.5 * (dy + abs(dy))
+    return (dx * dx + dy * dy) ** 0.5
+
+
+def segment_frame(start: complex, end: complex) -> Tuple[complex, complex, float]:
+    """
+    Frame of the rectangle around one segment, as :func:`rectangle_frames` for arrays.
+
+    Parameters
+    ----------
+    start, end : complex
+        T_i and T_{i+k} in m.
+
+    Returns
+    -------
+    mid : complex
+        Midpoint O of eq. (7).
+    rotation : complex
+        ``exp(-1j * theta_1)`` (eq. 9); 1 for a zero-length segment.
+    half_length : float
+        X_A of eq. (8) in m.
+
+    """
+    delta = end - start
+    length = abs(delta)
+    rotation = delta.conjugate() / length if length > 0.0 else 1.0 + 0j
+    return 0.5 * (start + end), rotation, 0.5 * length
+
+
 def rectangle_distance_in_frames(centres: ComplexArray, mid: ComplexArray,
                                  rotation: ComplexArray, half_length: FloatArray,
                                  half_width: float) -> FloatArray:
@@ -251,11 +309,74 @@ def rectangle_distance_in_frames(centres: ComplexArray, mid: ComplexArray,
 
     """
     local = (centres[None, :] - mid[:, None]) * rotation[:, None]   # eq. (9): OP rotated
-    x_obs = np.abs(local.real)                                      # eq. (10)
-    y_obs = np.abs(local.imag)
-    dx = np.maximum(x_obs - half_length[:, None], 0.0)              # eqs. (11)-(14)
-    dy = np.maximum(y_obs - half_width, 0.0)
-    return np.hypot(dx, dy)
+    return fold_distance(local, half_length[:, None], half_width)
+
+
+def fan_clear(anchor: complex, targets: ComplexArray, centres: ComplexArray,
+              radii: FloatArray, half_width: float) -> BoolArray:
+    """
+    Apply the rectangle test (eqs. 7-14) to the segments from one point to many points.
+
+    The lean form of :func:`segments_clear` for the shortening, which tests the shortcuts
+    from one anchor to many raw points at once.
+
+    Parameters
+    ----------
+    anchor : complex
+        T_i as ``x + 1j * y`` in m.
+    targets : ndarray of complex, shape (K,)
+        The points T_{i+k} in m.
+    centres : ndarray of complex, shape (N,)
+        Obstacle centres in m.
+    radii : ndarray, shape (N,)
+        Obstacle radii in m.
+    half_width : float
+        Rectangle half-width in m.
+
+    Returns
+    -------
+    ndarray of bool, shape (K,)
+        ``True`` where ``d >= r`` for every obstacle.
+
+    """
+    if len(centres) == 0 or len(targets) == 0:
+        return np.ones(len(targets), dtype=bool)
+    # The frames of segments_clear, computed the same way: the two tests agree bit for bit.
+    mid, rotation, half_length = rectangle_frames(np.full(len(targets), anchor), targets)
+    d = rectangle_distance_in_frames(centres, mid, rotation, half_length, half_width)
+    return (d >= radii[None, :]).all(axis=1)
+
+
+TIE = 1e-9
+"""Distance in m within which a single-segment test defers to :func:`segments_clear`."""
+
+
+def segment_gap(a: complex, b: complex, discs, half_width: float) -> float:
+    """
+    Smallest ``d - r`` of the rectangle test of one segment over circles (m).
+
+    Parameters
+    ----------
+    a, b : complex
+        Segment end points in m.
+    discs : iterable of (complex, float)
+        Centres and radii in m.
+    half_width : float
+        Rectangle half-width in m.
+
+    Returns
+    -------
+    float
+        Negative when the segment collides; ``inf`` without circles.
+
+    """
+    mid, rotation, half_length = segment_frame(a, b)
+    gap = math.inf
+    for centre, radius in discs:
+        value = fold_distance((centre - mid) * rotation, half_length, half_width) - radius
+        if value < gap:
+            gap = value
+    return gap
 
 
 def segments_clear(start: FloatArray, end: FloatArray, obstacles: FloatArray,

@@ -2,91 +2,107 @@
 The planner: classic APF and the improved APF of Hu et al. 2019 with path shortening.
 
 :func:`plan` walks from the start in steps of ``step_size`` along the resultant force
-(Section II.A with the bounded attraction of Section III.A). The ``'classic'`` method stops
-at the first local minimum and reports ``NO_VALID_PATH``. The ``'improved'`` method escapes
-from it with the DWA-style evaluation of Section III.B and then goes on with APF, as the
-paper does ("after robot escapes from local minima, we continue to use the traditional APF
-method"). A successful raw path is then shortened (Section IV).
+(Section II.A with the bounded attraction of Section III.A). The ``'classic'`` method stops at
+the first local minimum and reports ``NO_VALID_PATH``. The ``'improved'`` method escapes from
+it on the paper's circle of ``num_candidates`` points (Section III.B) and then goes on with
+APF, as the paper does ("after robot escapes from local minima, we continue to use the
+traditional APF method"). A successful raw path is then shortened (Section IV).
 
 Choices where the paper is silent
 ---------------------------------
 Local minimum
     Detected before an APF step is taken, for one of three reasons: ``'zero_force'`` (the
     resultant force is below ``1e-9``, Fig. 2), ``'blocked'`` (the step would end within
-    ``safety_margin`` of an obstacle surface, leave the world rectangle, or its segment would
-    fail the rectangle test of Section IV), or ``'oscillation'`` (the step would return within
-    ``step_size / 2`` of one of the last ``oscillation_window`` path points: the robot is
-    circling in a potential well, Fig. 3, which also covers the back-and-forth of a fixed step
-    around an equilibrium).
-End of an escape
-    The escape ends, and APF resumes, once the robot stands where the total potential
-    U = U_att + U_rep is lower than at the local minimum: in practice where the escape has
-    rounded the obstacles that made the well. Continuous gradient descent never climbs back to
-    the minimum; a fixed step can overshoot, and if APF does slide back, the oscillation test
-    fires and a new escape starts on new ground.
-Not walking back into the well
-    An escape candidate is infeasible when it lies closer than ``step_size`` to a point that an
-    escape has stood on (a tabu set over all escapes of the plan), within ``safety_margin`` of
-    an obstacle surface, outside the world rectangle, or when its segment fails the rectangle
-    test. Points of APF descents are not tabu: a trail of points ``step_size`` apart with a
-    tabu radius of ``step_size`` would be a wall, and the approach path could cut off the way
-    round the obstacles. Where some feasible candidate keeps ``LANE_SPACING`` (2) steps from
-    the escape points older than the last ``RECENT_POINTS`` (4), only those are kept: when
-    the score sweeps a pocket, its lanes are two steps apart instead of one, which halves the
-    sweep. When APF leads back into a well, the oscillation test fires again and the next
-    escape must find new ground.
-Dead ends
-    The escape is a depth-first search guided by G: when no candidate is feasible, the robot
-    steps back one point along its path (the step back is part of the raw path) and scores
-    candidates there, backing out of the escape and then out of earlier APF steps if need
-    be. The walk fails with ``NO_VALID_PATH`` only when it has backed up to the start with
-    nothing left to explore, so a passage wider than the safety margin that the tabu spacing
-    can reach is found within ``max_iterations``.
-Termination
-    The walk ends on reaching the goal (success), after ``max_iterations`` steps or when the
-    escape has backed up to the start with nothing left (``NO_VALID_PATH``), or after
-    ``timeout`` seconds (``TIMEOUT``). ``timeout`` bounds the whole call, shortening included:
-    a shortening that would finish late is a ``TIMEOUT`` too. Nothing but a path that ends
-    exactly on the goal is a success.
+    ``safety_margin`` of an obstacle, leave ``world_bounds``, or fail the rectangle test of
+    Section IV), or ``'oscillation'`` (the step would return within ``step_size / 2`` of one
+    of the last ``oscillation_window`` path points: the robot circles in a potential well,
+    Fig. 3).
+The escape rounds the obstacle (boundary following, of the Bug2 / DistBug family)
+    1. *Towards the goal.* From the local minimum the robot steps straight at the goal.
+    2. *Hit.* Where that step would break the margin, the hit point H, the paper's score
+       G = alpha * heading + beta * dist (eqs. 3-6) is evaluated on the escape circle and the
+       robot turns to the side of the goal line on which the best candidate lies.
+    3. *Follow.* The robot then follows the boundary of the obstacles inflated by
+       ``safety_margin``, with the obstacle on the side it turned away from: every step goes
+       to the first free candidate of the circle when the circle is scanned from the wall
+       towards open space.
+    4. *Leave.* A point of the escape may end it when it is closer to the goal than H (in
+       step 1: than the local minimum) and the step towards the goal is free. It does end it
+       when, in addition, APF started there does not undo the progress: a look-ahead of
+       ``2 rho_0 / step_size`` APF steps reaches the goal, runs its length without a local
+       minimum, or stops at a local minimum a step closer to the goal than H after at least
+       a quarter of its length. The look-ahead's steps become the path (APF resumes). Tried
+       again only a step closer to the goal than the last try (in step 1 at doubling
+       distances).
+    Every choice of a step is made among the circle's candidates, so every escape step is
+    ``step_size`` long and keeps the margin, as every APF step does.
+One escape per well
+    APF resumes only where it cannot slide back into the well it left, so the next local
+    minimum lies in another well, a step closer to the goal than the last hit point.
+Completeness
+    The walk is complete in the way Bug2 is (a reachable goal is reached, an unreachable one
+    is reported), for a step small against the obstacles' gaps:
+
+    * *Loop.* When the boundary comes back to a point the escape has followed, in the same
+      direction, it has been followed all round. If no point of it was closer to the goal
+      than H with a free step towards the goal, the goal is unreachable (the goal, or the
+      start, is enclosed): ``NO_VALID_PATH`` at once.
+    * *World border.* When ``world_bounds`` cut the boundary, the robot turns back and
+      follows the boundary the other way; meeting the border a second time without such a
+      point means a wall from border to border: ``NO_VALID_PATH``.
+    * *Fallback.* When such points exist but every look-ahead from them failed, or a local
+      minimum lies no closer to the goal than an earlier hit point (APF went back), the rest
+      of the plan is plain Bug2: straight at the goal, round what is hit, leave at the first
+      point closer than the hit point with a free step towards the goal. Bug2 needs no
+      look-ahead and ends at the goal or in one of the failures above.
 Arrival
     When the goal is within ``goal_tolerance`` and the straight segment to it passes the
-    rectangle test, the goal itself is appended as the last point.
+    rectangle test, the goal itself is appended as the last point. When, within ``d_0`` of
+    the goal, an APF step would not bring the robot closer to it (a nearby obstacle's
+    repulsion displaces the field's minimum from the goal) and the segment to the goal is
+    clear, the robot walks straight onto the goal: no overshoot past it.
+Termination
+    The walk ends on reaching the goal (success), after ``max_iterations`` committed steps
+    (``NO_VALID_PATH``), in one of the failures above, or after ``timeout`` seconds
+    (``TIMEOUT``). ``timeout`` bounds the whole call, shortening included. Nothing but a
+    path that ends exactly on the goal is a success.
 Occupancy
     The start (goal) is occupied when it lies within ``safety_margin`` of an obstacle
     surface, because no segment from (to) it could pass the rectangle test of Section IV.
-
-Performance
------------
-The walk keeps a Verlet neighbour list: the obstacles whose surface lies within
-``max(rho_0, dist_max, safety_margin + step_size)`` plus a skin of the list's anchor. It is
-rebuilt (one vectorised pass over all obstacles) only when the robot has moved more than
-the skin, so a step costs a few numpy operations over the nearby obstacles, whatever the
-obstacle count.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from typing import Any, List, Optional, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple
 
 from apf_dwa_planner.core.config import PlannerConfig
-from apf_dwa_planner.core.escape import candidate_directions
-from apf_dwa_planner.core.escape import evaluate_candidates
-from apf_dwa_planner.core.escape import heading_degrees
+from apf_dwa_planner.core.escape import Arc
+from apf_dwa_planner.core.escape import arcs_mask
+from apf_dwa_planner.core.escape import blocked_by
+from apf_dwa_planner.core.escape import border_arcs
+from apf_dwa_planner.core.escape import directions_list
+from apf_dwa_planner.core.escape import first_blocked
+from apf_dwa_planner.core.escape import first_free
+from apf_dwa_planner.core.escape import turning_side
+from apf_dwa_planner.core.fallback import cell_path
+from apf_dwa_planner.core.fallback import Grid
+from apf_dwa_planner.core.fallback import wavefront
+from apf_dwa_planner.core.forces import attractive_force_at
 from apf_dwa_planner.core.geometry import as_obstacles
 from apf_dwa_planner.core.geometry import as_point
 from apf_dwa_planner.core.geometry import FloatArray
 from apf_dwa_planner.core.geometry import format_point
 from apf_dwa_planner.core.geometry import in_bounds
 from apf_dwa_planner.core.geometry import path_length
-from apf_dwa_planner.core.geometry import rectangle_distance_in_frames
-from apf_dwa_planner.core.geometry import rectangle_frames
-from apf_dwa_planner.core.geometry import segments_clear
+from apf_dwa_planner.core.geometry import TIE
+from apf_dwa_planner.core.obstacles import DiscField
 from apf_dwa_planner.core.result import Escape
 from apf_dwa_planner.core.result import PlanResult
 from apf_dwa_planner.core.result import PlanStatus
 from apf_dwa_planner.core.shortening import DeadlineExceeded
+from apf_dwa_planner.core.shortening import shortcut_indices
 from apf_dwa_planner.core.shortening import shorten_path
 import numpy as np
 
@@ -96,64 +112,32 @@ METHODS: Tuple[str, ...] = ('improved', 'classic')
 ZERO_FORCE = 1e-9
 """Resultant force magnitude below which the robot is at a local minimum (Fig. 2)."""
 
-LANE_SPACING = 2.0
-"""Preferred distance, in steps, of an escape candidate from older escape points."""
+CHATTER = 0.5
+"""Cosine of the turn between the forces at both ends of a step beyond which it is corrected."""
 
-RECENT_POINTS = 4
-"""Path points behind the robot that the lane spacing leaves out (they are its own track)."""
+LOOK_AHEAD = 2.0
+"""Length of the leave test's APF look-ahead, in units of ``rho_0``."""
+
+BRIDGE_STEPS = 6
+"""The follower steps in a direction that stays free for this many steps where it can."""
+
+BRIDGE_TURN = math.radians(60.0)
+"""Largest extra turn away from the wall that the look-ahead of the follower may add."""
+
+BRIDGE_SLACK = 0.2
+"""Extra clearance, in steps, that the follower's look-ahead keeps beyond the margin."""
+
+_HALF_PI = 0.5 * math.pi
 
 
-class _NeighbourList:
-    """
-    Obstacles near an anchor point, rebuilt when the robot leaves the skin (Verlet list).
+class _Failure(Exception):
+    """A typed failure found during the walk; ``verdict`` when it claims there is no path."""
 
-    Parameters
-    ----------
-    obstacles : ndarray, shape (N, 3)
-        All circles (x, y, r) in m.
-    reach : float
-        Largest surface distance in m at which an obstacle matters to the walk.
-    skin : float
-        How far in m the robot (and its candidates) may move from the anchor before the
-        list is rebuilt.
-
-    """
-
-    def __init__(self, obstacles: FloatArray, reach: float, skin: float) -> None:
-        self._all = obstacles
-        self._reach = reach + skin
-        self._skin = skin
-        self._anchor = complex(math.inf, math.inf)
-        self.centres = np.zeros(0, dtype=np.complex128)
-        self.radii = np.zeros(0)
-        self.obstacles = obstacles[:0]
-
-    def update(self, q: complex, step: float) -> bool:
-        """
-        Rebuild the list if ``q`` or a point ``step`` away could leave the skin.
-
-        Parameters
-        ----------
-        q : complex
-            Robot position ``x + 1j * y`` in m.
-        step : float
-            Largest distance in m from ``q`` at which points will be queried.
-
-        Returns
-        -------
-        bool
-            Whether the list was rebuilt.
-
-        """
-        if abs(q - self._anchor) + step <= self._skin:
-            return False
-        self._anchor = q
-        obs = self._all
-        surface = np.hypot(obs[:, 0] - q.real, obs[:, 1] - q.imag) - obs[:, 2]
-        self.obstacles = obs[surface <= self._reach]
-        self.centres = self.obstacles[:, 0] + 1j * self.obstacles[:, 1]
-        self.radii = self.obstacles[:, 2]
-        return True
+    def __init__(self, status: PlanStatus, message: str, verdict: bool = False) -> None:
+        super().__init__(message)
+        self.status = status
+        self.message = message
+        self.verdict = verdict
 
 
 def _failure(status: PlanStatus, message: str, method: str, t0: float,
@@ -168,7 +152,7 @@ def _failure(status: PlanStatus, message: str, method: str, t0: float,
 
 def _occupancy(point: FloatArray, obstacles: FloatArray, margin: float
                ) -> Optional[Tuple[int, float]]:
-    """Index and surface distance of the first obstacle closer than ``margin``."""
+    """Index and surface distance of the closest obstacle nearer than ``margin``."""
     if len(obstacles) == 0:
         return None
     surface = np.hypot(obstacles[:, 0] - point[0], obstacles[:, 1] - point[1]) - obstacles[:, 2]
@@ -206,257 +190,593 @@ def _check_inputs(start: FloatArray, goal: FloatArray, obstacles: FloatArray,
     return None
 
 
+def _xy(point: complex) -> str:
+    return format_point((point.real, point.imag))
+
+
 class _Walk:
     """
-    State of one APF walk: the raw path, the neighbour list and the escapes.
+    One APF walk with its escapes: the raw path and the state of the current escape.
 
-    Points are complex numbers ``x + 1j * y`` inside the walk: one numpy operation then
-    handles both coordinates, which halves the per-step overhead that dominates small scenes.
+    Points are complex numbers ``x + 1j * y`` in m; the raw path is a Python list of them.
     """
 
-    def __init__(self, start: FloatArray, goal: FloatArray, obstacles: FloatArray,
-                 config: PlannerConfig, improved: bool) -> None:
+    def __init__(self, start: FloatArray, goal: FloatArray, field: DiscField,
+                 config: PlannerConfig, improved: bool, deadline: float) -> None:
         self.config = config
+        self.field = field
         self.improved = improved
-        self.obstacles = obstacles
+        self.deadline = deadline
         self.goal = complex(goal[0], goal[1])
         self.step = config.step_size
         self.half_step = 0.5 * config.step_size
-        self.tabu = config.step_size * (1.0 - 1e-6)    # tabu radius around path points
         self.margin = config.safety_margin
-        self.inv_rho_0 = 1.0 / config.rho_0
-        self.score_reach = max(config.dist_max, config.safety_margin) + config.step_size
+        self.k_att, self.d_0 = config.k_att, config.d_0
+        self.k_rep, self.inv_rho_0 = config.k_rep, 1.0 / config.rho_0
+        self.window = config.oscillation_window
+        self.tolerance = config.goal_tolerance
         self.bounds = config.bounds
-        # Path buffer, grown by doubling: one point per APF or escape step.
-        self.buffer = np.empty(min(config.max_iterations + 2, 1024), dtype=np.complex128)
-        self.q = complex(start[0], start[1])
-        self.buffer[0] = self.q
-        self.count = 1
-        self.best = abs(self.goal - self.q)
-        reach = max(config.rho_0, config.dist_max, config.safety_margin + self.step)
-        self.near = _NeighbourList(obstacles, reach, skin=max(10.0 * self.step, 0.5))
-        directions = candidate_directions(config.num_candidates)
-        self.offsets = self.step * (directions[:, 0] + 1j * directions[:, 1])
-        self.frame_mid, self.frame_rotation, self.frame_half_length = rectangle_frames(
-            np.zeros_like(self.offsets), self.offsets)
+        self.num_candidates = config.num_candidates
+        self.directions = directions_list(config.num_candidates)
+        self.path: List[complex] = [complex(start[0], start[1])]
+        self.best = abs(self.goal - self.path[0])
         self.escapes: List[Escape] = []
-        # Path indices of the forward steps (APF and escape) not yet backed out of: the
-        # depth-first stack of the escape. Backtracking pops it.
-        self.trail: List[int] = [0]
-        # Which path points an escape has stood on: the tabu set of the escape.
-        self.explored = np.zeros(len(self.buffer), dtype=bool)
-        # Centre distances from the current point to the near obstacles, reused by the
-        # force once a step has been accepted (None when not known).
-        self._centre_dist: Optional[FloatArray] = None
+        self.bug = False                   # the Bug2 fallback, once entered, to the end
+        self.progress = math.inf           # distance to the goal of the last hit point
+        self.look_ahead = min(max(8, math.ceil(LOOK_AHEAD * config.rho_0 / self.step)), 400)
+        self.look_ahead_min = max(2, self.look_ahead // 4)
 
-    def path(self) -> FloatArray:
-        """Return the raw path so far, shape (N, 2), in m."""
-        pts = self.buffer[:self.count]
-        return np.stack([pts.real, pts.imag], axis=1)
+    # --- the raw path ----------------------------------------------------------------------
+
+    @property
+    def q(self) -> complex:
+        """Return the current position."""
+        return self.path[-1]
+
+    def extend(self, points: List[complex]) -> None:
+        """Commit points to the raw path, within ``max_iterations``."""
+        room = self.config.max_iterations - (len(self.path) - 1)
+        if len(points) > room:
+            self.path.extend(points[:room])
+            self._out_of_steps()
+        self.path.extend(points)
+        for p in points:
+            d = abs(self.goal - p)
+            if d < self.best:
+                self.best = d
 
     def append(self, point: complex) -> None:
-        """Add ``point`` to the path and move there."""
-        if self.count == len(self.buffer):
-            self.buffer = np.concatenate([self.buffer, np.empty_like(self.buffer)])
-            self.explored = np.concatenate([self.explored, np.zeros_like(self.explored)])
-        self.buffer[self.count] = point
-        self.count += 1
-        self.q = point
-        self.best = min(self.best, abs(self.goal - point))
-        self._centre_dist = None
+        """Commit one point."""
+        if len(self.path) - 1 >= self.config.max_iterations:
+            self._out_of_steps()
+        self.path.append(point)
+        d = abs(self.goal - point)
+        if d < self.best:
+            self.best = d
 
-    def _update_near(self) -> None:
-        if self.near.update(self.q, self.step):
-            self._centre_dist = None
+    def _out_of_steps(self) -> None:
+        raise _Failure(PlanStatus.NO_VALID_PATH,
+                       f'no path to the goal within max_iterations = '
+                       f'{self.config.max_iterations} steps; {self.closest()}')
 
-    def _segment_clear(self, a: complex, b: complex, surface_b: float) -> bool:
-        """Whether the step a -> b keeps ``safety_margin`` (b's clearance is given)."""
-        if surface_b < self.margin:
-            return False
-        if surface_b >= self.margin + abs(b - a) or len(self.near.radii) == 0:
-            return True            # every point of the segment is within |ab| of b
-        return bool(segments_clear(np.array([a.real, a.imag]), np.array([b.real, b.imag]),
-                                   self.near.obstacles, self.margin)[0])
+    def closest(self) -> str:
+        """Describe the closest approach to the goal, for messages."""
+        return f'the closest approach was {self.best:.3f} m from the goal'
 
-    def _inside(self, point: complex) -> bool:
+    def check_time(self) -> None:
+        """Raise the TIMEOUT failure once the deadline has passed."""
+        if time.perf_counter() > self.deadline:
+            raise _Failure(PlanStatus.TIMEOUT,
+                           f'planning exceeded timeout = {self.config.timeout:g} s after '
+                           f'{len(self.path) - 1} steps; {self.closest()}')
+
+    def array(self) -> FloatArray:
+        """Return the raw path as an array of shape (N, 2) in m."""
+        pts = np.array(self.path, dtype=np.complex128)
+        return np.stack([pts.real, pts.imag], axis=1)
+
+    # --- geometry --------------------------------------------------------------------------
+
+    def inside(self, p: complex) -> bool:
+        """Whether ``p`` lies inside the closed world rectangle."""
         if self.bounds is None:
             return True
         xmin, ymin, xmax, ymax = self.bounds
-        return xmin <= point.real <= xmax and ymin <= point.imag <= ymax
+        return xmin <= p.real <= xmax and ymin <= p.imag <= ymax
+
+    def segment_clear(self, a: complex, b: complex) -> bool:
+        """
+        Whether ``a -> b`` stays inside and keeps the margin, for any length.
+
+        A new point ``b`` (anything but the goal) must keep the margin by :data:`TIE` more,
+        so that no later segment starts on a tie; the goal itself may lie on the margin.
+        """
+        if not self.inside(b):
+            return False
+        length = abs(b - a)
+        margin = self.margin if b == self.goal else self.margin + TIE
+        if length <= self.field.skin:
+            self.field.update(a, length)
+            clearance = self.field.clearance(b)
+            return clearance >= margin and self.field.step_clear(a, b, self.margin, clearance)
+        ends = np.array([[a.real, a.imag], [b.real, b.imag]])
+        return bool(self.field.global_clearance(ends[1:])[0] >= margin
+                    and self.field.segments_clear(ends[:1], ends[1:], self.margin)[0])
+
+    def straight_run(self, a: complex, b: complex) -> Optional[List[complex]]:
+        """Return the points of :meth:`straight_points` if every one of their steps is clear."""
+        points = self.straight_points(a, b)
+        previous = a
+        for p in points:
+            if not self.segment_clear(previous, p):
+                return None
+            previous = p
+        return points
+
+    def arcs(self, q: complex) -> Tuple[List[Arc], List[Arc]]:
+        """Blocked directions of a step from ``q``: (obstacles, world border)."""
+        self.field.update(q, self.step)
+        return (self.field.blocked_arcs(q, self.step, self.margin),
+                border_arcs(q, self.step, self.bounds))
+
+    def straight_points(self, q: complex, target: complex) -> List[complex]:
+        """Points ``step_size`` apart from ``q`` (excluded) to ``target`` (included)."""
+        delta = target - q
+        length = abs(delta)
+        n = max(1, math.ceil(length / self.step - 1e-9))
+        return [q + delta * (k / n) for k in range(1, n)] + [target]
+
+    # --- APF -------------------------------------------------------------------------------
+
+    def apf_run(self, q: complex, limit: int) -> Tuple[List[complex], str]:
+        """
+        Walk APF from ``q`` without committing: the points and why the run stopped.
+
+        Each step goes ``step_size`` along F = F_att + F_rep (eq. 2 and the classic
+        repulsion). The clearance and the repulsion of the new point come from one pass over
+        the nearby obstacles, and the repulsion is reused for the next step.
+
+        Returns
+        -------
+        points : list of complex
+            The steps taken (the goal last when it arrived).
+        outcome : str
+            ``'arrived'``, ``'limit'`` (``limit`` steps taken) or the local-minimum reason
+            (``'zero_force'``, ``'blocked'``, ``'oscillation'``).
+
+        """
+        goal, step, margin = self.goal, self.step, self.margin
+        field, k_att, d_0 = self.field, self.k_att, self.d_0
+        k_rep, inv_rho_0 = self.k_rep, self.inv_rho_0
+        points: List[complex] = []
+        recent = self.path[-self.window:]
+        window, half = self.window, self.half_step
+        field.update(q, step)
+        repulsion = field.repulsion(q, k_rep, inv_rho_0)
+        for n in range(limit):
+            offset = q - goal
+            dist = abs(offset)
+            if dist <= self.tolerance and self.segment_clear(q, goal):
+                points.append(goal)
+                return points, 'arrived'
+            force = attractive_force_at(offset, k_att, d_0) + repulsion
+            size = abs(force)
+            if size < ZERO_FORCE:
+                return points, 'zero_force'
+            direction = force / size
+            new = q + step * direction
+            field.update(q, step)
+            clearance, new_repulsion = field.probe(new, k_rep, inv_rho_0)
+            ahead = attractive_force_at(new - goal, k_att, d_0) + new_repulsion
+            if (ahead * direction.conjugate()).real < CHATTER * abs(ahead):
+                # The step overshoots the floor of a valley: take the bisector of the
+                # directions at both ends (Heun's correction of the fixed step).
+                bisector = direction + ahead / abs(ahead)
+                if abs(bisector) > ZERO_FORCE:
+                    new = q + bisector * (step / abs(bisector))
+                    clearance, new_repulsion = field.probe(new, k_rep, inv_rho_0)
+            if (not self.inside(new) or clearance < margin + TIE
+                    or not field.step_clear(q, new, margin, clearance)):
+                return points, 'blocked'
+            if self._oscillates(recent, new, window, half):
+                return points, 'oscillation'
+            if dist <= d_0 and abs(new - goal) >= dist:
+                # Final approach: the field would not bring the robot closer to a goal it
+                # can reach in a straight line.
+                run = self.straight_run(q, goal)
+                if run is not None:
+                    points.extend(run)
+                    return points, 'arrived'
+            points.append(new)
+            recent.append(new)
+            q, repulsion = new, new_repulsion
+            if n & 63 == 63:
+                self.check_time()
+                del recent[:-window]
+        return points, 'limit'
+
+    def _oscillates(self, recent: List[complex], new: complex, window: int,
+                    half: float) -> bool:
+        """
+        Whether ``new`` comes back within ``step_size / 2`` of one of the last points.
+
+        Consecutive path points are at most ``step_size`` apart, so a point at distance
+        ``d`` from ``new`` is followed by ``(d - half) / step_size`` points that are all at
+        least ``half`` away: the scan skips them.
+        """
+        step = self.step
+        i = max(0, len(recent) - window)
+        end = len(recent)
+        while i < end:
+            d = abs(recent[i] - new)
+            if d < half:
+                return True
+            i += max(1, int((d - half) / step))
+        return False
+
+    # --- the escape ------------------------------------------------------------------------
 
     def try_arrive(self) -> bool:
         """Step onto the goal when it is within ``goal_tolerance`` and the segment is clear."""
         q = self.q
-        if abs(self.goal - q) > self.config.goal_tolerance:
-            return False
         if q == self.goal:
             return True
-        self._update_near()
-        if abs(self.goal - q) > self.step:
-            # The neighbour list covers only a step around the robot; a longer final segment
-            # (goal_tolerance > step_size) is tested against every obstacle.
-            a, b = np.array([q.real, q.imag]), np.array([self.goal.real, self.goal.imag])
-            if not segments_clear(a, b, self.obstacles, self.margin)[0]:
-                return False
-        else:
-            surface = math.inf
-            if len(self.near.radii):
-                surface = (np.abs(self.near.centres - self.goal) - self.near.radii).min()
-            if not self._segment_clear(q, self.goal, surface):
-                return False
-        self.append(self.goal)
-        return True
+        if abs(self.goal - q) <= self.tolerance and self.segment_clear(q, self.goal):
+            self.append(self.goal)
+            return True
+        return False
 
-    def potential(self) -> float:
-        """Total potential U = U_att + U_rep at the current point (eq. 1, classic U_rep)."""
-        cfg = self.config
-        self._update_near()
-        dist_goal = abs(self.goal - self.q)
-        if dist_goal <= cfg.d_0:
-            total = 0.5 * cfg.k_att * dist_goal * dist_goal
-        else:
-            total = cfg.k_att * cfg.d_0 * (dist_goal - 0.5 * cfg.d_0)
-        if len(self.near.radii):
-            rho = np.maximum(np.abs(self.near.centres - self.q) - self.near.radii, 1e-12)
-            term = np.maximum(1.0 / rho - self.inv_rho_0, 0.0)
-            total += 0.5 * cfg.k_rep * float(np.dot(term, term))
-        return total
-
-    def apf_step(self) -> Optional[str]:
-        """Take one APF step; return the local-minimum reason instead when stuck."""
-        reason, new, new_dist = self.apf_proposal()
-        if reason is None:
-            self.append(new)
-            self.trail.append(self.count - 1)
-            self._centre_dist = new_dist
-        return reason
-
-    def apf_proposal(self) -> Tuple[Optional[str], complex, Optional[FloatArray]]:
+    def probe(self, q: complex, reference: float) -> Optional[Tuple[List[complex], str]]:
         """
-        Propose the next APF step from the current point, or say why there is none.
+        Run the leave test's look-ahead from ``q``: its APF steps if they keep the progress.
 
-        The step has length ``step_size`` along the resultant force F = F_att + F_rep:
-        the bounded attraction of eq. (2) and the classic repulsion, the same formulas as
-        :func:`~apf_dwa_planner.core.forces.resultant_force` written for one point.
+        Parameters
+        ----------
+        q : complex
+            The candidate leave point (the current position).
+        reference : float
+            Distance to the goal of the hit point (or of the local minimum) in m.
 
         Returns
         -------
-        reason : str or None
-            ``'zero_force'``, ``'blocked'`` or ``'oscillation'`` at a local minimum.
-        new : complex
-            The proposed point.
-        new_dist : ndarray or None
-            Centre distances from ``new`` to the near obstacles, for reuse.
+        (list of complex, str) or None
+            The look-ahead's points and outcome when the escape may end here.
 
         """
-        cfg = self.config
-        q = self.q
-        self._update_near()
-        # Attraction, eq. (2): linear within d_0, constant magnitude k_att * d_0 beyond.
-        to_goal = self.goal - q
-        dist_goal = abs(to_goal)
-        force = cfg.k_att * (to_goal if dist_goal <= cfg.d_0 else to_goal * (cfg.d_0 / dist_goal))
-        # Repulsion: k_rep (1/rho - 1/rho_0) / rho^2 away from each obstacle within rho_0.
-        centres = self.near.centres
-        if len(centres):
-            away = q - centres
-            centre_dist = self._centre_dist if self._centre_dist is not None else np.abs(away)
-            rho = np.maximum(centre_dist - self.near.radii, 1e-12)
-            weight = np.maximum(1.0 / rho - self.inv_rho_0, 0.0) / (rho * rho * centre_dist)
-            force += cfg.k_rep * complex(np.dot(weight, away))
-        size = abs(force)
-        if size < ZERO_FORCE:
-            return 'zero_force', q, None
-        new = q + force * (self.step / size)
-        new_dist = None
-        surface = math.inf
-        if len(centres):
-            new_dist = np.abs(centres - new)
-            surface = (new_dist - self.near.radii).min()
-        if not self._inside(new) or not self._segment_clear(q, new, surface):
-            return 'blocked', new, None
-        window = self.buffer[max(0, self.count - cfg.oscillation_window):self.count]
-        if np.abs(window - new).min() < self.half_step:
-            return 'oscillation', new, None
-        return None, new, new_dist
+        points, outcome = self.apf_run(q, self.look_ahead)
+        if outcome in ('arrived', 'limit'):
+            return points, outcome
+        stop = points[-1] if points else q
+        if (len(points) >= self.look_ahead_min
+                and abs(self.goal - stop) < min(reference, abs(self.goal - q)) - self.step):
+            return points, outcome
+        return None
 
-    def escape_step(self) -> bool:
+    def escape(self, reason: str) -> Optional[str]:
         """
-        Move to the best feasible candidate, eqs. (3)-(6); ``False`` when exhausted.
+        Escape from the local minimum at the current point.
 
-        Candidates are the ``num_candidates`` points at distance ``step_size``. A candidate
-        is infeasible within ``safety_margin`` of an obstacle, outside the world, when its
-        segment fails the rectangle test, or closer than ``step_size`` to a point an escape
-        has stood on (and, where some candidate allows it, closer than ``LANE_SPACING`` steps
-        to the older such points). With no feasible candidate the robot backs up one point
-        along its path.
+        Returns
+        -------
+        str or None
+            ``None`` when the goal was reached, else the local-minimum reason at which the
+            APF that resumed stopped (the next escape), or ``'limit'`` when it was cut.
+
         """
-        cfg = self.config
-        q = self.q
-        self._update_near()
-        candidates = q + self.offsets
-        near = self.near
-        centres, radii, obstacles = near.centres, near.radii, near.obstacles
-        if len(radii):
-            # Only obstacles within dist_max (or the margin) of a candidate change its score.
-            close = np.abs(centres - q) - radii < self.score_reach
-            centres, radii, obstacles = centres[close], radii[close], obstacles[close]
-        if len(radii):
-            # (obstacles, candidates) layout: numpy reduces fast over the leading axis.
-            surface = (np.abs(centres[:, None] - candidates) - radii[:, None]).min(axis=0)
-            feasible = surface >= self.margin
+        start = len(self.path) - 1
+        minimum = self.q
+        if not self.bug and abs(self.goal - minimum) >= self.progress - self.step:
+            self.bug = True                # APF went back: Bug2 from here on
+        record = {'point': minimum, 'reason': reason, 'start': start, 'side': 0,
+                  'hit': -1, 'fallback': ''}
+        try:
+            try:
+                outcome = self._escape(record)
+            except _Failure as failure:
+                if not failure.verdict:
+                    raise
+                record['fallback'] = 'grid'
+                self.grid_fallback(failure)
+                outcome = None
+        except _Failure:
+            self._record(record, escaped=False)
+            raise
+        self._record(record, escaped=True)
+        if outcome is None:
+            return None
+        points, next_reason = outcome
+        self.extend(points)
+        return next_reason
+
+    def _record(self, record: Dict, escaped: bool) -> None:
+        point = record['point']
+        end = record.get('end', len(self.path) - 1)
+        side = {1: 'left', -1: 'right'}.get(record['side'], '')
+        fallback = record['fallback'] or ('bug2' if self.bug else '')
+        self.escapes.append(Escape(point=(point.real, point.imag), reason=record['reason'],
+                                   start_index=record['start'], end_index=end,
+                                   escaped=escaped, side=side, hit_index=record['hit'],
+                                   fallback=fallback))
+
+    def _escape(self, record: Dict) -> Optional[Tuple[List[complex], str]]:
+        """Run steps 1-4 of the escape, then the Bug2 fallback if it comes to that."""
+        goal = self.goal
+        reference = abs(goal - self.q)          # the local minimum, then the hit point
+        try_at = reference - self.step          # next leave try in step 1
+        spacing = self.step
+        while True:
+            # Step 1 (and Bug2's motion to goal): straight at the goal.
+            while True:
+                self.check_time()
+                if self.try_arrive():
+                    return None
+                q = self.q
+                dist = abs(goal - q)
+                new = goal if dist <= self.step else q + (goal - q) * (self.step / dist)
+                if not self.segment_clear(q, new):
+                    break
+                self.append(new)
+                if not self.bug and abs(goal - new) <= try_at:
+                    found = self.probe(new, reference)
+                    if found is not None:
+                        record['end'] = len(self.path) - 1
+                        self.progress = min(self.progress, reference)
+                        return found
+                    spacing *= 2.0
+                    try_at = abs(goal - new) - spacing
+            # Steps 2-4: round the obstacle from the hit point.
+            hit = len(self.path) - 1
+            if record['hit'] < 0:
+                record['hit'] = hit
+            found = self._follow(record, hit)
+            if found is None:
+                return None                     # arrived
+            if found is not True:
+                record['end'] = len(self.path) - 1
+                self.progress = min(self.progress, abs(goal - self.path[hit]))
+                return found
+            # Bug2 leave: straight at the goal again from here.
+            reference = abs(goal - self.q)
+
+    def grid_fallback(self, failure: _Failure) -> None:
+        """
+        Check a no-path verdict on the grid of :mod:`~apf_dwa_planner.core.fallback`.
+
+        Raises the verdict, confirmed, when the optimistic grid does not join the robot to
+        the goal; otherwise walks the conservative grid's path to the goal (or raises
+        ``NO_VALID_PATH`` when only a passage finer than the grid could remain).
+        """
+        q, goal, step, margin = self.q, self.goal, self.step, self.margin
+        grid = Grid(self._grid_box(), 0.5 * step, self.field.grid_clearance, margin)
+        where = f'a grid of {grid.cell:.3g} m'
+        goal_cell = grid.index(goal)
+        dist = wavefront(grid.optimistic, [grid.index(q)], [goal_cell], self.check_time)
+        if dist[goal_cell] < 0:
+            raise _Failure(failure.status, f'{failure.message} (confirmed on {where})')
+        sources = self._entry_cells(grid, q, lambda c: self.segment_clear(q, c))
+        targets = self._entry_cells(grid, goal, lambda c: self.segment_clear(c, goal))
+        if sources and targets:
+            dist = wavefront(grid.conservative, sources, targets, self.check_time)
+            reached = [t for t in targets if dist[t] >= 0]
         else:
-            surface = np.full(len(candidates), math.inf)
-            feasible = np.ones(len(candidates), dtype=bool)
+            reached = []
+        if not reached:
+            raise _Failure(PlanStatus.NO_VALID_PATH,
+                           f'no path found: {failure.message.split(": ", 1)[-1]}; on {where} '
+                           f'only a passage narrower than the grid resolves may remain')
+        cells = cell_path(dist, min(reached, key=lambda t: dist[t]))
+        polyline = [q] + [grid.centre(*c) for c in cells] + [goal]
+        array = np.array([[p.real, p.imag] for p in polyline])
+        keep = shortcut_indices(array, self.field.obstacles, margin, 'paper')
+        polyline = [polyline[i] for i in keep]
+        points: List[complex] = []
+        for a, b in zip(polyline, polyline[1:]):
+            run = self.straight_run(a, b)
+            if run is None:
+                raise _Failure(PlanStatus.NO_VALID_PATH,
+                               f'no path found: the grid path of {where} meets a tie with '
+                               f'safety_margin = {margin:g} m at {_xy(b)}')
+            points.extend(run)
+        self.extend(points)
+
+    def _grid_box(self) -> Tuple[float, float, float, float]:
+        """Return the fallback grid's box: the world, or everything with a free ring round it."""
         if self.bounds is not None:
-            xmin, ymin, xmax, ymax = self.bounds
-            if not (xmin + self.step <= q.real <= xmax - self.step
-                    and ymin + self.step <= q.imag <= ymax - self.step):
-                feasible &= ((candidates.real >= xmin) & (candidates.real <= xmax)
-                             & (candidates.imag >= ymin) & (candidates.imag <= ymax))
-        # Rectangle test of Section IV only where the clearance alone does not settle it.
-        unsure = np.flatnonzero(feasible & (surface < self.margin + self.step))
-        if len(unsure):
-            # Every candidate segment has length step_size: its frame is fixed up to q.
-            d = rectangle_distance_in_frames(centres, q + self.frame_mid[unsure],
-                                             self.frame_rotation[unsure],
-                                             self.frame_half_length[unsure], self.margin)
-            feasible[unsure] = ~(d < radii).any(axis=1)
-        # Tabu: never closer than step_size to a point an escape has stood on; and, where
-        # some candidate allows it, LANE_SPACING steps from the older ones.
-        self.explored[self.count - 1] = True
-        older = max(self.count - RECENT_POINTS, 0)
-        lane = LANE_SPACING * self.step
-        visited = self.buffer[:self.count]
-        close = self.explored[:self.count] & (np.abs(visited - q) < self.step + lane)
-        if close.any():
-            gap = visited[close][:, None] - candidates
-            gap2 = gap.real * gap.real + gap.imag * gap.imag
-            feasible &= gap2.min(axis=0) >= self.tabu * self.tabu
-            is_older = np.flatnonzero(close) < older
-            if is_older.any():
-                spaced = feasible & (gap2[is_older].min(axis=0) >= lane * lane)
-                if spaced.any():
-                    feasible = spaced
+            return self.bounds
+        pad = self.margin + 4.0 * self.step
+        xs = [self.q.real, self.goal.real]
+        ys = [self.q.imag, self.goal.imag]
+        extent = self.field.extent()
+        if extent is not None:
+            xs += [extent[0], extent[2]]
+            ys += [extent[1], extent[3]]
+        return min(xs) - pad, min(ys) - pad, max(xs) + pad, max(ys) + pad
+
+    def _entry_cells(self, grid: Grid, p: complex, clear) -> List[Tuple[int, int]]:
+        """Conservative cells near ``p`` joined to it by a clear segment."""
+        row, col = grid.index(p)
+        cells = []
+        for r in range(max(0, row - 3), min(grid.rows, row + 4)):
+            for c in range(max(0, col - 3), min(grid.cols, col + 4)):
+                if grid.conservative[r, c] and clear(grid.centre(r, c)):
+                    cells.append((r, c))
+        return cells
+
+    def _turning_side(self, q: complex, obstacle_arcs: List[Arc], wall_arcs: List[Arc]
+                      ) -> int:
+        """
+        Step 2: the side of the goal line where the score G is best.
+
+        A candidate counts as feasible when its direction stays free over ``dist_max``
+        (inside the world too), the horizon of the score's dist term: the score then sees
+        which way the obstacle ends sooner. Where no direction is free that far, the step's
+        own feasibility is used.
+        """
+        offsets = self.step * np.array(self.directions)
+        candidates = q + offsets
+        horizon = self.config.dist_max
+        far = (self.field.blocked_arcs(q, horizon, self.margin)
+               + border_arcs(q, horizon, self.bounds))
+        feasible = ~arcs_mask(far, self.num_candidates)
         if not feasible.any():
-            return self._backtrack()
-        heading = heading_degrees(self.offsets, self.goal - candidates)
-        score = evaluate_candidates(heading, surface, feasible, cfg.dist_max)
-        self.append(complex(candidates[int(np.argmax(score))]))
-        self.trail.append(self.count - 1)
-        self.explored[self.count - 1] = True
-        return True
+            feasible = ~arcs_mask(obstacle_arcs + wall_arcs, self.num_candidates)
+        clearance = self.field.clearances(candidates)
+        turn, _ = turning_side(offsets, self.goal - candidates, clearance, feasible,
+                               self.config.dist_max, self.goal - q)
+        return turn
 
-    def _backtrack(self) -> bool:
-        """Step back along the path from a dead end; ``False`` once back at the start."""
-        self.trail.pop()
-        if not self.trail:
+    def _follow(self, record: Dict, hit: int):
+        """
+        Follow the boundary from the hit point until a leave (steps 2-4).
+
+        Returns ``None`` on arrival, ``True`` for a Bug2 leave (go straight again), or the
+        committed look-ahead (points, outcome) when APF resumes.
+        """
+        goal, step = self.goal, self.step
+        h = self.path[hit]
+        reference = abs(goal - h)
+        turn = self._turning_side(h, *self.arcs(h))
+        if record['side'] == 0:
+            record['side'] = turn
+        heading: Optional[complex] = None       # direction of the last follow step
+        try_at = reference                      # leave tries only closer than this
+        saw_leave_point = False
+        borders = 0
+        armed = True                            # the border may turn the robot back
+        visited: Dict[Tuple[int, int], List[Tuple[complex, complex]]] = {}
+        cell = step
+        while True:
+            self.check_time()
+            if self.try_arrive():
+                return None
+            q = self.q
+            obstacle_arcs, wall_arcs = self.arcs(q)
+            # Step 4: a point closer than H with a free step towards the goal may end it.
+            if self._leave_point(q, obstacle_arcs + wall_arcs, reference):
+                saw_leave_point = True
+                if self.bug:
+                    return True
+                dist = abs(goal - q)
+                if dist < try_at - step:
+                    try_at = dist
+                    found = self.probe(q, reference)
+                    if found is not None:
+                        return found
+            # Step 3: the next step along the boundary.
+            k, cut = self._follow_step(q, heading, turn, obstacle_arcs, wall_arcs)
+            if k is None:
+                raise _Failure(PlanStatus.NO_VALID_PATH,
+                               f'no path: every step from {_xy(q)} breaks safety_margin = '
+                               f'{self.margin:g} m or leaves the world; {self.closest()}',
+                               verdict=True)
+            if cut and armed and heading is not None:
+                # The world border cuts the boundary: turn back along it.
+                armed = False
+                borders += 1
+                if borders >= 2:
+                    if not saw_leave_point:
+                        raise _Failure(
+                            PlanStatus.NO_VALID_PATH,
+                            f'no path: the obstacles met at {_xy(h)} reach world_bounds on '
+                            f'both sides, a wall from border to border between the robot '
+                            f'and the goal; {self.closest()}', verdict=True)
+                    self.bug = True
+                    borders = 0
+                turn, heading = -turn, -heading
+                visited.clear()
+                continue
+            armed = armed or not cut
+            new = q + step * self.directions[k]
+            motion = new - q
+            key = (math.floor(new.real / cell), math.floor(new.imag / cell))
+            if heading is not None and self._revisits(visited, key, new, motion):
+                if not saw_leave_point or self.bug:
+                    raise _Failure(
+                        PlanStatus.NO_VALID_PATH,
+                        f'no path: the boundary of the obstacles met at {_xy(h)} closes on '
+                        f'itself with no point closer to the goal than '
+                        f'{reference:.3f} m that has a free step towards it: the goal (or '
+                        f'the start) is enclosed; {self.closest()}', verdict=True)
+                self.bug = True
+                visited.clear()
+            visited.setdefault(key, []).append((new, motion))
+            self.append(new)
+            heading = motion
+
+    def _leave_point(self, q: complex, arcs: List[Arc], reference: float) -> bool:
+        """Whether ``q`` is closer to the goal than ``reference`` with a free step to it."""
+        to_goal = self.goal - q
+        if abs(to_goal) >= reference:
             return False
-        self.append(complex(self.buffer[self.trail[-1]]))
-        return True
+        return blocked_by(arcs, math.atan2(to_goal.imag, to_goal.real)) is None
+
+    def _follow_step(self, q: complex, heading: Optional[complex], turn: int,
+                     obstacle_arcs: List[Arc], wall_arcs: List[Arc]
+                     ) -> Tuple[Optional[int], bool]:
+        """
+        Return the next boundary-following candidate, and whether the border cut it.
+
+        The scan starts from the wall: at the hit point from the goal direction (blocked
+        there), later from the side of the last step's direction where the wall is (turned
+        further back when that side is free, or towards the nearest obstacle), and turns
+        towards open space (:func:`~apf_dwa_planner.core.escape.first_free`); the look-ahead of
+        :meth:`_bridge` may turn it a little further. ``cut`` says that the world border, not
+        an obstacle, decided the hugging candidate.
+        """
+        arcs = obstacle_arcs + wall_arcs
+        if heading is None:
+            to_goal = self.goal - q
+            start = math.atan2(to_goal.imag, to_goal.real)
+        else:
+            start = math.atan2(heading.imag, heading.real) - turn * _HALF_PI
+            if blocked_by(arcs, start) is None:
+                start = first_blocked(arcs, start, -turn, _HALF_PI)
+                if start is None:
+                    _, towards = self.field.nearest(q)
+                    start = (math.atan2(towards.imag, towards.real) if towards
+                             else math.atan2(heading.imag, heading.real) - turn * _HALF_PI)
+        k = self._scan(q, arcs, start, turn)
+        if k is None:
+            return None, False
+        cut = bool(wall_arcs) and self._scan(q, obstacle_arcs, start, turn) != k
+        return self._bridge(q, k, start, turn, wall_arcs), cut
+
+    def _bridge(self, q: complex, k: int, start: float, turn: int,
+                wall_arcs: List[Arc]) -> int:
+        """
+        Prefer a direction free for ``BRIDGE_STEPS`` steps to the hugging candidate ``k``.
+
+        Scanning the circle with the arcs of a longer step gives the first direction, from
+        the wall, that stays clear over the look-ahead: it bridges the notches between
+        touching obstacles and rounds corners early. It is taken when it turns at most
+        ``BRIDGE_TURN`` further from the wall than ``k`` (a narrow passage keeps ``k``).
+        """
+        length = BRIDGE_STEPS * self.step
+        long_arcs = self.field.blocked_arcs(q, length, self.margin + BRIDGE_SLACK * self.step)
+        long_arcs += wall_arcs
+        k_long = first_free(long_arcs, start, turn, self.num_candidates)
+        if k_long is None or k_long == k:
+            return k
+        extra = ((k_long - k) * turn) % self.num_candidates
+        return k if extra * (2.0 * math.pi / self.num_candidates) > BRIDGE_TURN else k_long
+
+    def _scan(self, q: complex, arcs: List[Arc], start: float, turn: int) -> Optional[int]:
+        """First free candidate from ``start`` (the arcs are exact, widened by ARC_SLACK)."""
+        return first_free(arcs, start, turn, self.num_candidates)
+
+    def _revisits(self, visited: Dict, key: Tuple[int, int], new: complex,
+                  motion: complex) -> bool:
+        """Whether ``new`` repeats a followed point in the same direction of motion."""
+        limit = 0.6 * self.step
+        for dx in (-1, 0, 1):
+            for dy in (-1, 0, 1):
+                for point, previous in visited.get((key[0] + dx, key[1] + dy), ()):
+                    if abs(point - new) < limit and (previous.conjugate() * motion).real > 0:
+                        return True
+        return False
 
 
-def plan(start: Any, goal: Any, obstacles: Any = (), config: Optional[PlannerConfig] = None,
+def plan(start, goal, obstacles=(), config: Optional[PlannerConfig] = None,
          method: str = 'improved') -> PlanResult:
     """
     Plan a collision-free path with classic or improved APF, then shorten it.
@@ -470,8 +790,8 @@ def plan(start: Any, goal: Any, obstacles: Any = (), config: Optional[PlannerCon
     config : PlannerConfig, optional
         Parameters; the paper's Table I when omitted.
     method : {'improved', 'classic'}
-        ``'improved'``: APF with the DWA-style escape of Section III.B; ``'classic'``: plain
-        APF that fails at the first local minimum.
+        ``'improved'``: APF with the escape of Section III.B; ``'classic'``: plain APF that
+        fails at the first local minimum.
 
     Returns
     -------
@@ -507,15 +827,22 @@ def plan(start: Any, goal: Any, obstacles: Any = (), config: Optional[PlannerCon
     if problem is not None:
         return _failure(problem[0], problem[1], method, t0)
 
-    walk = _Walk(start_xy, goal_xy, obs, config, improved=(method == 'improved'))
-    status, message = _run(walk, t0)
-    iterations = walk.count - 1
-    raw = walk.path()
-    if status is not PlanStatus.SUCCESS:
-        return _failure(status, message, method, t0, raw, iterations, walk.escapes)
+    step = config.step_size
+    reach = max(config.rho_0, config.dist_max + config.safety_margin,
+                config.safety_margin + (BRIDGE_STEPS + BRIDGE_SLACK) * step)
+    field = DiscField(obs, reach, skin=max(10.0 * step, 0.5))
+    deadline = t0 + config.timeout
+    walk = _Walk(start_xy, goal_xy, field, config, method == 'improved', deadline)
+    try:
+        _run(walk)
+    except _Failure as failure:
+        return _failure(failure.status, failure.message, method, t0, walk.array(),
+                        len(walk.path) - 1, walk.escapes)
+    raw = walk.array()
+    iterations = len(raw) - 1
     try:
         optimized = shorten_path(raw, obs, config.safety_margin, config.shortening,
-                                 deadline=t0 + config.timeout)
+                                 deadline=deadline)
     except DeadlineExceeded:
         return _failure(PlanStatus.TIMEOUT,
                         f'planning exceeded timeout = {config.timeout:g} s while shortening '
@@ -533,62 +860,36 @@ def plan(start: Any, goal: Any, obstacles: Any = (), config: Optional[PlannerCon
                       escapes=tuple(walk.escapes), planning_time=time.perf_counter() - t0)
 
 
-def _closest(walk: _Walk) -> str:
-    return f'the closest approach was {walk.best:.3f} m from the goal'
-
-
-def _run(walk: _Walk, t0: float) -> Tuple[PlanStatus, str]:
-    """Walk until success or a typed failure; returns the status and its message."""
+def _run(walk: _Walk) -> None:
+    """Walk until the goal is reached; raises :class:`_Failure` otherwise."""
     cfg = walk.config
-    deadline = t0 + cfg.timeout
-    escape_start = -1              # index where the current escape began, -1 in APF mode
-    escape_reason = ''
-    escape_ref = math.inf          # potential U at the current local minimum
-    for _ in range(cfg.max_iterations):
-        if walk.try_arrive():
-            _close_escape(walk, escape_start, escape_reason, escaped=True)
-            return PlanStatus.SUCCESS, ''
-        if time.perf_counter() > deadline:
-            _close_escape(walk, escape_start, escape_reason, escaped=False)
-            return (PlanStatus.TIMEOUT,
-                    f'planning exceeded timeout = {cfg.timeout:g} s after '
-                    f'{walk.count - 1} steps; {_closest(walk)}')
-        if escape_start < 0:
-            reason = walk.apf_step()
-            if reason is None:
-                continue
+    pending: Optional[str] = None            # a local minimum found by a look-ahead
+    while True:
+        if pending is None:
+            if walk.try_arrive():
+                return
+            walk.check_time()
+            limit = cfg.max_iterations - (len(walk.path) - 1)
+            points, outcome = walk.apf_run(walk.q, max(limit, 0))
+            walk.extend(points)
+            if outcome == 'arrived':
+                return
+            if outcome == 'limit':
+                walk._out_of_steps()
+            reason = outcome
+        else:
+            reason = pending
+        if reason == 'limit':
+            pending = None
+            continue
+        if not walk.improved:
             q = walk.q
-            if not walk.improved:
-                return (PlanStatus.NO_VALID_PATH,
-                        f'classic APF stopped at a local minimum ({reason}) at '
-                        f'{format_point((q.real, q.imag))}, {abs(walk.goal - q):.3f} m from '
-                        f'the goal, after {walk.count - 1} steps')
-            escape_start, escape_reason = walk.count - 1, reason
-            escape_ref = walk.potential()
-        if not walk.escape_step():
-            q = walk.q
-            _close_escape(walk, escape_start, escape_reason, escaped=False)
-            return (PlanStatus.NO_VALID_PATH,
-                    f'no path: the escape backed up to the start after {walk.count - 1} '
-                    f'steps with no feasible candidate left (every point within '
-                    f'safety_margin = {cfg.safety_margin:g} m of an obstacle, outside the '
-                    f'world or already visited); {_closest(walk)}')
-        if walk.potential() < escape_ref:
-            _close_escape(walk, escape_start, escape_reason, escaped=True)
-            escape_start = -1
-    if walk.try_arrive():
-        _close_escape(walk, escape_start, escape_reason, escaped=True)
-        return PlanStatus.SUCCESS, ''
-    _close_escape(walk, escape_start, escape_reason, escaped=False)
-    return (PlanStatus.NO_VALID_PATH,
-            f'no path to the goal within max_iterations = {cfg.max_iterations} steps; '
-            f'{_closest(walk)}')
-
-
-def _close_escape(walk: _Walk, start: int, reason: str, escaped: bool) -> None:
-    """Record the escape that began at path index ``start`` (nothing if none is open)."""
-    if start < 0:
-        return
-    point = walk.buffer[start]
-    walk.escapes.append(Escape(point=(float(point.real), float(point.imag)), reason=reason,
-                               start_index=start, end_index=walk.count - 1, escaped=escaped))
+            raise _Failure(PlanStatus.NO_VALID_PATH,
+                           f'classic APF stopped at a local minimum ({reason}) at {_xy(q)}, '
+                           f'{abs(walk.goal - q):.3f} m from the goal, after '
+                           f'{len(walk.path) - 1} steps')
+        pending = walk.escape(reason)
+        if pending is None:
+            return
+        if pending == 'arrived':
+            return

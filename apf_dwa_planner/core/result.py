@@ -44,7 +44,15 @@ class Escape:
         Index into ``raw_path`` of the point where the escape ended (APF resumed), or of the
         last point when the plan ended during the escape.
     escaped : bool
-        Whether the escape ended because the robot left the minimum.
+        Whether the escape ended because the robot left the minimum (or reached the goal).
+    side : str
+        ``'left'`` or ``'right'``: the way the robot turned at the obstacle (the obstacle
+        then on its right or left); empty when the straight walk at the goal met nothing.
+    hit_index : int
+        Index into ``raw_path`` of the hit point where the boundary following began, or -1.
+    fallback : str
+        Empty, or the fallback the plan was in when this escape ended: ``'bug2'`` (plain
+        Bug2 after APF went back) or ``'grid'`` (the grid path of the fallback module).
 
     """
 
@@ -53,6 +61,9 @@ class Escape:
     start_index: int
     end_index: int
     escaped: bool
+    side: str = ''
+    hit_index: int = -1
+    fallback: str = ''
 
     @property
     def steps(self) -> int:

@@ -9,6 +9,7 @@ that it does and that the improved method reaches the goal on every scene.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import math
 from typing import Dict, Tuple
 
 from apf_dwa_planner.core.geometry import as_obstacles
@@ -191,3 +192,61 @@ def random_scene(seed: int, n_obstacles: int = 25, radius: Tuple[float, float] =
     return Scene(f'random_{seed}', f'{n_obstacles} random obstacles (seed {seed})',
                  start=start, goal=goal, obstacles=np.array(rows).reshape(-1, 3),
                  world_bounds=(0.0, 0.0, size, size))
+
+
+def u_trap_scene(width: float, depth: float, orientation: int = 0, start_inside: bool = False,
+                 bounded: bool = False, radius: float = PAPER_RADIUS) -> Scene:
+    """
+    Build a U-shaped wall of overlapping discs open towards the start, the goal behind it.
+
+    The pocket is ``width`` m wide and ``depth`` m deep (free space inside the walls' surfaces);
+    the walls are discs of ``radius`` spaced 1.6 radii apart so that they overlap. Before the
+    rotation the opening faces -x at x = 0 and the back wall's inner surface is at x = depth;
+    the goal lies 3 m behind the back wall, the start 3 m in front of the opening or, with
+    ``start_inside``, in the middle of the pocket.
+
+    Parameters
+    ----------
+    width, depth : float
+        Inner size of the pocket in m.
+    orientation : int
+        Quarter turns (0-3) of the whole scene about the origin.
+    start_inside : bool
+        Start in the pocket instead of in front of it.
+    bounded : bool
+        Give the scene world bounds 3 m around everything.
+    radius : float
+        Wall disc radius in m.
+
+    Returns
+    -------
+    Scene
+        Named ``u_trap_<width>x<depth>_<orientation>_<in|out>[_bounded]``.
+
+    """
+    spacing = 1.6 * radius
+    half = 0.5 * width + radius
+    back = depth + radius
+    count = max(2, math.ceil(2 * half / spacing) + 1)
+    centres = [(back, y) for y in np.linspace(-half, half, count)]
+    arm = np.linspace(0.0, back, max(2, math.ceil(back / spacing) + 1))
+    centres += [(x, sign * half) for sign in (-1.0, 1.0) for x in arm[:-1]]
+    start = (0.5 * depth, 0.0) if start_inside else (-3.0, 0.0)
+    goal = (back + radius + 3.0, 0.0)
+    turn = complex(math.cos(0.5 * math.pi * orientation), math.sin(0.5 * math.pi * orientation))
+
+    def rotate(p):
+        z = complex(*p) * turn
+        return (round(z.real, 12), round(z.imag, 12))
+
+    obstacles = np.array([rotate(c) + (radius,) for c in centres])
+    start, goal = rotate(start), rotate(goal)
+    bounds: Tuple[float, ...] = ()
+    if bounded:
+        cloud = np.vstack([obstacles[:, :2], [start, goal]])
+        low, high = cloud.min(axis=0) - 3.0, cloud.max(axis=0) + 3.0
+        bounds = (float(low[0]), float(low[1]), float(high[0]), float(high[1]))
+    name = (f'u_trap_{width:g}x{depth:g}_{orientation}_{"in" if start_inside else "out"}'
+            f'{"_bounded" if bounded else ""}')
+    return Scene(name, f'U trap {width:g} m wide and {depth:g} m deep', start=start,
+                 goal=goal, obstacles=obstacles, world_bounds=bounds, trap=not start_inside)

@@ -1,0 +1,310 @@
+"""
+Circular obstacles as the planner queries them: clearance, repulsion and clear segments.
+
+:class:`DiscField` answers the walk's single-point questions (the clearance of a point, the
+repulsive force there, whether one step keeps the safety margin, which directions of the
+escape circle are blocked) over a Verlet neighbour list, and the shortening's array
+questions (many segments at once) over all obstacles. Every answer uses the kernels of
+:mod:`~apf_dwa_planner.core.forces` and :mod:`~apf_dwa_planner.core.geometry`.
+
+Points are complex numbers ``x + 1j * y`` in m throughout.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import List, Optional, Tuple
+
+from apf_dwa_planner.core.forces import disc_probe_at
+from apf_dwa_planner.core.forces import disc_repulsion_at
+from apf_dwa_planner.core.forces import disc_repulsive_potential_at
+from apf_dwa_planner.core.geometry import BoolArray
+from apf_dwa_planner.core.geometry import ComplexArray
+from apf_dwa_planner.core.geometry import FloatArray
+from apf_dwa_planner.core.geometry import segment_gap
+from apf_dwa_planner.core.geometry import segments_clear
+from apf_dwa_planner.core.geometry import surface_distance
+from apf_dwa_planner.core.geometry import TIE
+import numpy as np
+
+Arc = Tuple[float, float]
+"""A blocked arc of directions: (centre angle, half-width), both in rad."""
+
+
+class DiscField:
+    """
+    Circular obstacles (x, y, r) with a neighbour list around the robot.
+
+    Parameters
+    ----------
+    obstacles : ndarray, shape (N, 3)
+        Circles (x, y, r) in m, validated (finite, r > 0).
+    reach : float
+        Largest surface distance in m at which an obstacle matters to a single-point query
+        (the repulsion range ``rho_0``, the score's ``dist_max``, one step plus the margin).
+    skin : float
+        How far in m a query point may lie from the list's anchor before the list is rebuilt.
+
+    Notes
+    -----
+    The list holds every obstacle whose surface lies within ``reach + skin`` of the anchor,
+    so single-point answers within ``skin`` of the anchor are exact for everything within
+    ``reach``; farther obstacles are reported as "at least ``reach`` away" (:attr:`horizon`).
+
+    """
+
+    def __init__(self, obstacles: FloatArray, reach: float, skin: float) -> None:
+        self.obstacles = obstacles
+        self.reach = reach
+        self.skin = skin
+        self._anchor = complex(math.inf, math.inf)
+        self.near: List[Tuple[complex, float]] = []
+        self._centres = obstacles[:, 0] + 1j * obstacles[:, 1]
+
+    def update(self, q: complex, radius: float = 0.0) -> None:
+        """
+        Make the list exact for queries within ``radius`` of ``q``.
+
+        Parameters
+        ----------
+        q : complex
+            Query centre in m.
+        radius : float
+            Largest distance in m from ``q`` of the points about to be queried.
+
+        """
+        if abs(q - self._anchor) + radius <= self.skin:
+            return
+        self._anchor = q
+        if len(self.obstacles) == 0:
+            return
+        surface = np.abs(self._centres - q) - self.obstacles[:, 2]
+        keep = np.flatnonzero(surface <= self.reach + self.skin)
+        self.near = list(zip(self._centres[keep].tolist(), self.obstacles[keep, 2].tolist()))
+
+    @property
+    def horizon(self) -> float:
+        """Clearance in m reported where no listed obstacle is within ``reach``."""
+        return self.reach
+
+    def clearance(self, p: complex) -> float:
+        """
+        Distance in m from ``p`` to the nearest obstacle surface (at most :attr:`horizon`).
+
+        Negative inside an obstacle. ``p`` must lie within ``skin`` of the list's anchor.
+        """
+        best = self.reach
+        for centre, radius in self.near:
+            surface = abs(p - centre) - radius
+            if surface < best:
+                best = surface
+        return best
+
+    def nearest(self, p: complex) -> Tuple[float, complex]:
+        """
+        Clearance of ``p`` and the unit direction from ``p`` towards the nearest surface.
+
+        Returns
+        -------
+        clearance : float
+            As :meth:`clearance`.
+        direction : complex
+            Unit vector in m/m, 0 when no obstacle is within :attr:`horizon`.
+
+        """
+        best, towards = self.reach, 0j
+        for centre, radius in self.near:
+            offset = centre - p
+            dist = abs(offset)
+            if dist - radius < best and dist > 0.0:
+                best, towards = dist - radius, offset / dist
+        return best, towards
+
+    def repulsion(self, q: complex, k_rep: float, inv_rho_0: float) -> complex:
+        """Classic repulsive force at ``q`` in m/s^2 (:func:`~forces.disc_repulsion_at`)."""
+        return disc_repulsion_at(q, self.near, k_rep, inv_rho_0)
+
+    def probe(self, p: complex, k_rep: float, inv_rho_0: float) -> Tuple[float, complex]:
+        """Clearance of ``p`` and the repulsive force there (:func:`~forces.disc_probe_at`)."""
+        return disc_probe_at(p, self.near, k_rep, inv_rho_0, self.reach)
+
+    def repulsive_potential(self, q: complex, k_rep: float, inv_rho_0: float) -> float:
+        """Classic repulsive potential at ``q`` (:func:`~forces.disc_repulsive_potential_at`)."""
+        return disc_repulsive_potential_at(q, self.near, k_rep, inv_rho_0)
+
+    def step_clear(self, a: complex, b: complex, margin: float,
+                   clearance_b: Optional[float] = None) -> bool:
+        """
+        Whether the step ``a -> b`` keeps ``margin`` from every obstacle (Section IV).
+
+        ``b`` must keep the margin and the rectangle of half-width ``margin`` around the
+        segment must pass the test of eqs. (7)-(14); ``a`` is a point of the path, already
+        tested. Together these are the test of every point of the segment.
+
+        Parameters
+        ----------
+        a, b : complex
+            Segment end points in m, within ``skin`` of the list's anchor.
+        margin : float
+            Safety margin (rectangle half-width) in m.
+        clearance_b : float, optional
+            :meth:`clearance` of ``b`` when already known.
+
+        """
+        if clearance_b is None:
+            clearance_b = self.clearance(b)
+        if clearance_b < margin:
+            return False
+        if clearance_b >= margin + abs(b - a):
+            return True                  # every point of the segment is within |ab| of b
+        gap = segment_gap(a, b, self.near, margin)
+        if abs(gap) > TIE:
+            return gap > 0.0
+        # A tie within rounding: the array test of the path's contract decides.
+        near = np.array([(c.real, c.imag, r) for c, r in self.near]).reshape(-1, 3)
+        return bool(segments_clear(np.array([a.real, a.imag]), np.array([b.real, b.imag]),
+                                   near, margin)[0])
+
+    def blocked_arcs(self, q: complex, length: float, margin: float) -> List[Arc]:
+        """
+        Directions in which a step of ``length`` from ``q`` would break the margin.
+
+        For a circle of inflated radius ``R = r + margin`` whose centre lies at distance
+        ``D > R`` in direction ``phi``, the steps that come closer than ``R`` to the centre
+        are those within ``asin(R / D)`` of ``phi`` when the step reaches the tangent point
+        (``length**2 >= D**2 - R**2``), and otherwise those whose end point lies inside the
+        circle: within ``acos((D**2 + length**2 - R**2) / (2 D length))``. The arcs are open:
+        a step exactly along an arc's edge touches the inflated circle.
+
+        Parameters
+        ----------
+        q : complex
+            Robot position in m, within ``skin`` of the list's anchor.
+        length : float
+            Step length in m.
+        margin : float
+            Safety margin in m.
+
+        Returns
+        -------
+        list of (float, float)
+            (centre angle, half-width) in rad. From a point within ``margin`` of a surface
+            the half-plane of directions towards that obstacle is blocked.
+
+        """
+        arcs: List[Arc] = []
+        for centre, radius in self.near:
+            offset = centre - q
+            dist = abs(offset)
+            inflated = radius + margin
+            if dist - inflated >= length:
+                continue
+            phi = math.atan2(offset.imag, offset.real)
+            if dist <= inflated:
+                # On (or inside) the inflated circle: the steps that come closer are blocked.
+                arcs.append((phi, 0.5 * math.pi))
+                continue
+            if length * length >= dist * dist - inflated * inflated:
+                arcs.append((phi, math.asin(inflated / dist)))
+            else:
+                cosine = (dist * dist + length * length - inflated * inflated) \
+                    / (2.0 * dist * length)
+                if cosine < 1.0:
+                    arcs.append((phi, math.acos(cosine)))
+        return arcs
+
+    # --- array queries ---------------------------------------------------------------------
+
+    def clearances(self, points: ComplexArray) -> FloatArray:
+        """
+        :meth:`clearance` of many points at once, over the listed obstacles.
+
+        Parameters
+        ----------
+        points : ndarray of complex, shape (K,)
+            Points in m within ``skin`` of the list's anchor.
+
+        Returns
+        -------
+        ndarray, shape (K,)
+            Clearances in m, at most :attr:`horizon`.
+
+        """
+        out = np.full(len(points), self.reach)
+        if self.near:
+            centres = np.array([c for c, _ in self.near])
+            radii = np.array([r for _, r in self.near])
+            surface = (np.abs(centres[:, None] - points[None, :]) - radii[:, None]).min(axis=0)
+            np.minimum(out, surface, out=out)
+        return out
+
+    def global_clearance(self, points: FloatArray) -> FloatArray:
+        """
+        Clearance of points against every obstacle (not only the listed ones).
+
+        Parameters
+        ----------
+        points : ndarray, shape (K, 2)
+            Points in m.
+
+        Returns
+        -------
+        ndarray, shape (K,)
+            Distance in m to the nearest surface; ``inf`` without obstacles.
+
+        """
+        return surface_distance(points, self.obstacles)
+
+    def grid_clearance(self, xs: FloatArray, ys: FloatArray, cap: float) -> FloatArray:
+        """
+        Clearance at the points of a grid, for :mod:`~apf_dwa_planner.core.fallback`.
+
+        Parameters
+        ----------
+        xs, ys : ndarray, shape (C,) and (R,)
+            Increasing grid coordinates in m.
+        cap : float
+            Values above ``cap`` may be reported as ``cap`` (m).
+
+        Returns
+        -------
+        ndarray, shape (R, C)
+            Distance in m from each grid point to the nearest surface, at most ``cap``.
+
+        """
+        out = np.full((len(ys), len(xs)), cap)
+        for x, y, r in self.obstacles.tolist():
+            c0, c1 = np.searchsorted(xs, (x - r - cap, x + r + cap))
+            r0, r1 = np.searchsorted(ys, (y - r - cap, y + r + cap))
+            if c0 < c1 and r0 < r1:
+                patch = out[r0:r1, c0:c1]
+                np.minimum(patch, np.hypot(xs[None, c0:c1] - x, ys[r0:r1, None] - y) - r,
+                           out=patch)
+        return out
+
+    def extent(self) -> Optional[Tuple[float, float, float, float]]:
+        """Bounding box ``(xmin, ymin, xmax, ymax)`` of the obstacles in m, or ``None``."""
+        if len(self.obstacles) == 0:
+            return None
+        o = self.obstacles
+        return (float((o[:, 0] - o[:, 2]).min()), float((o[:, 1] - o[:, 2]).min()),
+                float((o[:, 0] + o[:, 2]).max()), float((o[:, 1] + o[:, 2]).max()))
+
+    def segments_clear(self, start: FloatArray, end: FloatArray, margin: float) -> BoolArray:
+        """
+        Apply the rectangle test to every segment against every obstacle (not only listed ones).
+
+        Parameters
+        ----------
+        start, end : ndarray, shape (2,) or (S, 2)
+            Segment end points in m.
+        margin : float
+            Rectangle half-width in m.
+
+        Returns
+        -------
+        ndarray of bool, shape (S,)
+            ``True`` where the segment is accepted.
+
+        """
+        return segments_clear(start, end, self.obstacles, margin)
