@@ -607,16 +607,16 @@ class _Walk:
         """
         Step 2: the side of the goal line where the score G is best.
 
-        A candidate counts as feasible when its direction stays free over ``dist_max``
-        (inside the world too), the horizon of the score's dist term: the score then sees
-        which way the obstacle ends sooner. Where no direction is free that far, the step's
-        own feasibility is used.
+        A candidate counts as feasible when its direction stays clear of the obstacles over
+        ``dist_max``, the horizon of the score's dist term (and its step stays inside the
+        world): the score then sees which way the obstacle ends sooner. Where no direction
+        is free that far, the step's own feasibility is used.
         """
         offsets = self.step * np.array(self.directions)
         candidates = q + offsets
         horizon = self.config.dist_max
         far = (self.field.blocked_arcs(q, horizon, self.margin)
-               + border_arcs(q, horizon, self.bounds))
+               + border_arcs(q, self.step, self.bounds))
         feasible = ~arcs_mask(far, self.num_candidates)
         if not feasible.any():
             feasible = ~arcs_mask(obstacle_arcs + wall_arcs, self.num_candidates)
