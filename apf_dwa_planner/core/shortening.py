@@ -16,9 +16,8 @@ Modes
     nearer shortcut is rejected. Both passes are greedy and neither is always the shorter.
 ``'optimal'``
     The shortest path through the graph of accepted shortcuts among the raw points: the best
-    any subsequence can do. Dynamic programming over the path order, with the raw path itself
-    as the first upper bound: from each point only the shortcuts that could beat the best
-    length known so far are tested, so a straight stretch costs one distance per point.
+    any subsequence can do, found by A* (exact; it tests only the shortcuts that could lie on
+    a shortest route, so a long raw path costs little more than a short one).
 ``'taut'``
     Beyond the paper: the ``'optimal'`` path pulled taut. Its vertices may leave the raw
     points: each is moved towards the straight line between its neighbours as far as both
@@ -31,6 +30,7 @@ Modes
 
 from __future__ import annotations
 
+import heapq
 import math
 import time
 from typing import List, Optional
@@ -46,6 +46,7 @@ from apf_dwa_planner.core.geometry import TIE
 import numpy as np
 
 _FIRST_CHUNK = 32
+_FAN_CHUNK = 128
 _LARGEST_CHUNK = 256
 TIE_TOLERANCE = 1e-12
 """Relative length difference below which two subsequences count as equally short."""
@@ -57,7 +58,7 @@ SPLIT_TURN = math.radians(6.0)
 """A vertex of the taut path that turns by more than this is split in two."""
 
 _TAUT_SWEEPS = 200
-_TAUT_TOLERANCE = 1e-7
+_TAUT_TOLERANCE = 1e-6
 
 
 class DeadlineExceeded(Exception):
@@ -81,12 +82,30 @@ class _Discs:
         self.listed: List = []
 
     def fan(self, anchor: complex, targets: ComplexArray) -> BoolArray:
-        """Which shortcuts ``anchor -> targets[k]`` pass the rectangle test."""
+        """
+        Which shortcuts ``anchor -> targets[k]`` pass the rectangle test.
+
+        The targets are taken in chunks of consecutive points (neighbours along a path lie
+        close together), and each chunk is tested against the obstacles that can touch the
+        bounding box of its segments only.
+        """
+        out = np.ones(len(targets), dtype=bool)
         if len(self.radii) == 0 or len(targets) == 0:
-            return np.ones(len(targets), dtype=bool)
-        reach = float(np.abs(targets - anchor).max()) + self.margin
-        near = np.abs(self.centres - anchor) - self.radii <= reach
-        return fan_clear(anchor, targets, self.centres[near], self.radii[near], self.margin)
+            return out
+        reach = self.radii + self.margin
+        for start in range(0, len(targets), _FAN_CHUNK):
+            chunk = targets[start:start + _FAN_CHUNK]
+            low_x = min(anchor.real, float(chunk.real.min()))
+            high_x = max(anchor.real, float(chunk.real.max()))
+            low_y = min(anchor.imag, float(chunk.imag.min()))
+            high_y = max(anchor.imag, float(chunk.imag.max()))
+            near = ((self.centres.real + reach >= low_x) & (self.centres.real - reach <= high_x)
+                    & (self.centres.imag + reach >= low_y)
+                    & (self.centres.imag - reach <= high_y))
+            if near.any():
+                out[start:start + _FAN_CHUNK] = fan_clear(anchor, chunk, self.centres[near],
+                                                          self.radii[near], self.margin)
+        return out
 
     def keep_near(self, points: List[complex], slack: float) -> None:
         """List the obstacles within ``slack`` of the bounding box of ``points``."""
@@ -100,18 +119,30 @@ class _Discs:
                 & (self.centres.imag - self.radii - slack <= high.imag))
         self.listed = list(zip(self.centres[near].tolist(), self.radii[near].tolist()))
 
-    def clear(self, a: complex, b: complex) -> bool:
+    def local(self, points: List[complex]) -> List:
+        """The listed obstacles that can touch the bounding box of ``points``."""
+        margin = self.margin
+        low_x = min(p.real for p in points) - margin
+        high_x = max(p.real for p in points) + margin
+        low_y = min(p.imag for p in points) - margin
+        high_y = max(p.imag for p in points) + margin
+        return [(c, r) for c, r in self.listed
+                if low_x - r <= c.real <= high_x + r and low_y - r <= c.imag <= high_y + r]
+
+    def clear(self, a: complex, b: complex, near: Optional[List] = None) -> bool:
         """
         Whether ``b`` keeps the margin and ``a -> b`` passes the rectangle test.
 
         For the taut path's new vertices: a pass within :data:`~geometry.TIE` of a tie is
-        refused, so that the array test of the contract passes them too.
+        refused, so that the array test of the contract passes them too. ``near`` (the
+        obstacles that can touch the segment, from :meth:`local`) defaults to the listed ones.
         """
         margin = self.margin
-        for centre, radius in self.listed:
+        near = self.listed if near is None else near
+        for centre, radius in near:
             if abs(b - centre) - radius < margin:
                 return False
-        return segment_gap(a, b, self.listed, margin) > TIE
+        return segment_gap(a, b, near, margin) > TIE
 
 
 def _paper_next(points: ComplexArray, anchor: int, discs: _Discs) -> int:
@@ -143,43 +174,61 @@ def _farthest_next(points: ComplexArray, anchor: int, discs: _Discs) -> int:
 def _optimal_indices(points: ComplexArray, discs: _Discs, deadline: Optional[float]
                      ) -> List[int]:
     """
-    Return the shortest subsequence of accepted shortcuts, by dynamic programming.
+    Return the shortest subsequence of accepted shortcuts, by A* over the raw points.
 
-    ``cost[j]`` starts as the raw length up to ``j`` (provisional: consecutive points are
-    accepted). Points are taken in path order, so ``cost[i]`` is final when ``i`` is; a
-    shortcut ``i -> j`` is tested only when it could improve ``cost[j]``. A detour through
-    collinear points has the same length as the direct shortcut up to rounding, so only an
-    improvement beyond a relative :data:`TIE_TOLERANCE` replaces a parent set by an earlier
-    point (which is the longer jump), while a provisional length is replaced by any shortcut
-    that matches it.
+    The graph has an edge ``i -> j`` (``j > i``) for every accepted shortcut and for every
+    pair of consecutive points (accepted while planning). A* with the straight distance to
+    the last point as its heuristic (consistent, so the first time the last point is taken
+    its length is the shortest) takes the points in order of their best possible length, and
+    from each point tests only the shortcuts that could shorten the best length known for
+    their end: a long raw path is searched near its shortest route only. A detour through
+    collinear points has the same length as the direct shortcut up to rounding, so a length
+    within a relative :data:`TIE_TOLERANCE` of the best known replaces it only when it comes
+    from an earlier point (the longer jump).
     """
     n = len(points)
-    steps = np.abs(np.diff(points))
-    cost = np.concatenate([[0.0], np.cumsum(steps)])
-    parent = np.arange(-1, n - 1)
-    provisional = np.ones(n, dtype=bool)
-    provisional[0] = False
-    for i in range(n - 1):
-        if i & 15 == 0:
+    heuristic = np.abs(points - points[-1])
+    cost = np.full(n, np.inf)
+    cost[0] = 0.0
+    parent = np.full(n, -1, dtype=np.int64)
+    closed = np.zeros(n, dtype=bool)
+    # Keys are lengths in quanta of the tie tolerance, later points first among equals: on a
+    # straight stretch every point has the same length and the last one is taken at once.
+    quantum = TIE_TOLERANCE * (float(heuristic[0]) + 1.0)
+    heap = [(round(float(heuristic[0]) / quantum), 0)]
+    expanded = 0
+    while heap:
+        _, i = heapq.heappop(heap)
+        i = -i
+        if closed[i]:
+            continue
+        if i == n - 1:
+            break
+        closed[i] = True
+        expanded += 1
+        if expanded & 15 == 0:
             _check(deadline)
         rest = points[i + 1:]
         via = cost[i] + np.abs(rest - points[i])
         current = cost[i + 1:]
-        slack = current * TIE_TOLERANCE + TIE_TOLERANCE
+        slack = np.where(np.isfinite(current), current * TIE_TOLERANCE + TIE_TOLERANCE, 0.0)
         better = via < current - slack
-        better |= provisional[i + 1:] & (via <= current + slack)
-        candidates = np.flatnonzero(better)
+        tie = (via <= current + slack) & ~better & (parent[i + 1:] > i)
+        better &= ~closed[i + 1:]
+        candidates = np.flatnonzero(better | tie)
         if len(candidates) == 0:
             continue
         if candidates[0] == 0:             # the next point: checked while planning
-            ok = discs.fan(points[i], rest[candidates[1:]])
-            ok = np.concatenate([[True], ok])
+            ok = np.concatenate([[True], discs.fan(points[i], rest[candidates[1:]])])
         else:
             ok = discs.fan(points[i], rest[candidates])
-        targets = candidates[ok] + i + 1
-        cost[targets] = via[candidates[ok]]
+        accepted = candidates[ok]
+        targets = accepted + i + 1
+        improved = better[accepted]
+        cost[targets[improved]] = via[accepted[improved]]
         parent[targets] = i
-        provisional[targets] = False
+        for j in targets[improved].tolist():
+            heapq.heappush(heap, (round(float(cost[j] + heuristic[j]) / quantum), -j))
     indices = [n - 1]
     while indices[-1] != 0:
         indices.append(int(parent[indices[-1]]))
@@ -261,7 +310,8 @@ def _pull_taut(vertices: List[complex], discs: _Discs, deadline: Optional[float]
         while k < len(v) - 1:
             a, b, c = v[k - 1], v[k], v[k + 1]
             before = abs(b - a) + abs(c - b)
-            if discs.clear(a, c):
+            near = discs.local([a, b, c])        # every move stays in this triangle
+            if discs.clear(a, c, near):
                 gained += before - abs(c - a)
                 del v[k]
                 continue
@@ -270,7 +320,8 @@ def _pull_taut(vertices: List[complex], discs: _Discs, deadline: Optional[float]
             for _ in range(12):
                 moved = b + (target - b) * share
                 after = abs(moved - a) + abs(c - moved)
-                if after < before and discs.clear(a, moved) and discs.clear(c, moved):
+                if after < before and discs.clear(a, moved, near) \
+                        and discs.clear(c, moved, near):
                     v[k] = moved
                     gained += before - after
                     break
@@ -286,8 +337,9 @@ def _pull_taut(vertices: List[complex], discs: _Discs, deadline: Optional[float]
                 cut = min(abs(b - a), abs(c - b)) / 3.0
                 first = b + (a - b) * (cut / abs(b - a))
                 second = b + (c - b) * (cut / abs(c - b))
-                if (discs.clear(first, second) and discs.clear(a, first)
-                        and discs.clear(c, second)):
+                near = discs.local([a, b, c])
+                if (discs.clear(first, second, near) and discs.clear(a, first, near)
+                        and discs.clear(c, second, near)):
                     v[k:k + 1] = [first, second]
                     split = True
                     k += 2
