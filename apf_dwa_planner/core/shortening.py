@@ -205,9 +205,9 @@ def _optimal_indices(points: ComplexArray, discs: _Discs, deadline: Optional[flo
         if i == n - 1:
             break
         closed[i] = True
-        expanded += 1
         if expanded & 15 == 0:
-            _check(deadline)
+            _check(deadline)                # on the first point and every 16th
+        expanded += 1
         rest = points[i + 1:]
         via = cost[i] + np.abs(rest - points[i])
         current = cost[i + 1:]
