@@ -3,6 +3,8 @@
 #   make demo    set up .venv if needed, run the ROS demo (pictures in out/demo)
 #   make test    set up .venv if needed, run every test (core, node, linters, colcon layout)
 #   make bench   set up .venv if needed, run the benchmarks (figures in out/bench)
+#   make bench-compare  the headline figures of issue 8 before the core rewrite (0bb6da3, or
+#                BASE=<git revision>) and now, side by side (out/bench/compare.txt)
 #   make venv    only set up .venv: ROS 2 Jazzy Python wheels and tools from PyPI, then this
 #                package as an editable install (edits need no reinstall)
 #   make clean   remove build output, caches and out/ (keeps .venv); `make distclean` also .venv
@@ -24,7 +26,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE
 # start-up variables) must not mix its Python packages and libraries into it.
 unexport PYTHONPATH AMENT_PREFIX_PATH LD_LIBRARY_PATH _ROS_WHEELS_BOOTSTRAP_COMPLETE
 
-.PHONY: demo test bench venv clean distclean
+.PHONY: demo test bench bench-compare venv clean distclean
 
 demo: venv
 	MPLBACKEND=Agg $(VENV_PYTHON) -m apf_dwa_planner.demo
@@ -34,6 +36,10 @@ test: venv
 
 bench: venv
 	MPLBACKEND=Agg $(VENV_PYTHON) bench/run_all.py
+
+BASE ?= 0bb6da3
+bench-compare: venv
+	MPLBACKEND=Agg $(VENV_PYTHON) bench/compare.py --base $(BASE)
 
 venv: $(STAMP)
 

@@ -19,6 +19,9 @@ import numpy as np
 REPO_ROOT = Path(__file__).resolve().parents[1]
 """Repository root (the folder holding ``bench/``)."""
 
+BENCH_DIR = Path(__file__).resolve().parent
+"""The ``bench/`` folder."""
+
 DEFAULT_OUT = REPO_ROOT / 'out' / 'bench'
 """Where the plots and the summary go unless ``--out`` says otherwise."""
 

@@ -1,8 +1,9 @@
 """
 Local minima: success rate of classic and improved APF per scene group, and the escapes.
 
-Every scene of the set has a path that keeps ``safety_margin`` from the obstacles (checked
-with the exact reference solver), so the goal is that the improved method reaches the goal on
+Only the solvable scenes of the set are used (the ``unsolvable`` group is measured by
+:mod:`targets`): each has a path that keeps ``safety_margin`` from the obstacles (checked with
+the exact reference solver), so the goal is that the improved method reaches the goal on
 every one of them. Classic APF stops at the first local minimum. Prints a table per group and
 one line per built-in scene, lists every scene where the improved method failed, and plots the
 success rates.
@@ -57,7 +58,7 @@ def run(scenes: Optional[Sequence[BenchScene]] = None, quick: bool = False,
     Parameters
     ----------
     scenes : sequence of BenchScene, optional
-        The scene set (built when omitted).
+        The scene set (built when omitted); its unsolvable scenes are left out.
     quick : bool
         20 random scenes per group instead of 200 when the set is built here.
     out : Path, optional
@@ -75,7 +76,7 @@ def run(scenes: Optional[Sequence[BenchScene]] = None, quick: bool = False,
 
     """
     folder = out_dir(out)
-    scenes = scene_set.scenes_or_build(scenes, quick, seed)
+    scenes = scene_set.solvable(scene_set.scenes_or_build(scenes, quick, seed))
     print(f'local minima: {len(scenes)} scenes, classic and improved', flush=True)
     improved = scene_set.plans_or_make(improved, scenes, 'improved', 'local minima improved')
     classic = scene_set.plans_or_make(classic, scenes, 'classic', 'local minima classic')
@@ -87,7 +88,7 @@ def run(scenes: Optional[Sequence[BenchScene]] = None, quick: bool = False,
                   pct(r['improved_success'], 1), r['improved_failures'], r['escapes_total'],
                   f'{r["escapes_mean"]:.2f}', r['escapes_max'], r['scenes_with_escape']]
                  for r in rows]))
-    builtin = [s for s in scenes if s.group in ('traps', 'builtin', 'paper')]
+    builtin = [s for s in scenes if s.group in scene_set.BUILTIN_GROUPS]
     print('\nbuilt-in scenes')
     print(table(['scene', 'trap', 'classic', 'improved', 'escapes', 'iterations'],
                 [[s.name, 'yes' if s.scene.trap else 'no', classic[s.name].status.value,

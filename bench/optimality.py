@@ -45,7 +45,7 @@ def run(scenes: Optional[Sequence[BenchScene]] = None, quick: bool = False,
     Parameters
     ----------
     scenes : sequence of BenchScene, optional
-        The scene set (built when omitted).
+        The scene set (built when omitted); its unsolvable scenes are left out.
     quick : bool
         20 random scenes per group instead of 200 when the set is built here.
     out : Path, optional
@@ -66,7 +66,7 @@ def run(scenes: Optional[Sequence[BenchScene]] = None, quick: bool = False,
 
     """
     folder = out_dir(out)
-    scenes = scene_set.scenes_or_build(scenes, quick, seed)
+    scenes = scene_set.solvable(scene_set.scenes_or_build(scenes, quick, seed))
     print(f'optimality: {len(scenes)} scenes against the exact optimum', flush=True)
     if rows is None:
         improved = scene_set.plans_or_make(improved, scenes, 'improved', 'optimality improved')

@@ -1,10 +1,12 @@
 """
 Run every benchmark in order and print the summary the README quotes (``make bench``).
 
-Order: speed, local minima, shortening, optimality, ROS round trip. The scene set is built once
-(seeded; 200 solvable random scenes per random group, 20 with ``--quick``) and the improved and
-classic plans are made once and shared by the local-minimum, shortening and optimality parts;
-the speed part times its own runs. The summary is printed at the end and written to
+Order: speed, local minima, shortening, optimality, the targets of issue 8, ROS round trip.
+The scene set is built once (seeded; 200 solvable random scenes per random group and as many
+unbounded twins, 20 with ``--quick``; 80 U traps; the unsolvable scenes). The improved and
+classic plans are made once, each timed as the minimum of ``--repeats`` runs (3), and shared
+by the local-minimum, shortening, optimality and target parts; the speed part times its own
+runs. The summary (the targets table first) is printed at the end and written to
 ``out/bench/summary.txt`` (and ``summary.json``) beside the plots. Times are from this run
 only: quote ratios measured in one run, never compare absolute times across runs.
 """
@@ -19,6 +21,7 @@ import time
 import traceback
 from typing import Any, Callable, Dict, List, Optional, Sequence
 
+from apf_dwa_planner.core import SHORTENING_MODES
 from common import add_common_arguments
 from common import fmt
 from common import out_dir
@@ -26,11 +29,13 @@ from common import pct
 from common import random_count
 from common import table
 import local_minima
+import metrics
 import optimality
 import ros_roundtrip
 import scene_set
 import shortening
 import speed
+import targets
 
 
 def _section(title: str) -> None:
@@ -52,6 +57,27 @@ def summary_text(results: Dict[str, Dict[str, Any]], n_random: int, quick: bool)
     lines = [f'apf_dwa_planner benchmark summary ({"QUICK, not for quoting" if quick else "full"}'
              f', {n_random} random scenes per group, {platform.python_version()}, '
              f'{platform.machine()})']
+    tg = results.get('targets', {})
+    if tg and 'error' not in tg:
+        lines += ['', f'Targets of issue 8 ({tg["solvable"]} solvable scenes: built-in, random '
+                  f'with and without bounds, U traps; {tg["unsolvable"]} unsolvable scenes; '
+                  f'times are the min of {tg.get("repeats", 3)} runs):']
+        lines.append(table(['figure', 'value', 'target', 'verdict'], tg['targets']))
+        lines.append(f'  overshoot: after the raw path first comes within '
+                     f'{metrics.APPROACH_RADIUS:g} m of the goal, a point farther than '
+                     f'goal_tolerance from it and more than goal_tolerance beyond it both along '
+                     f'start -> goal and along the last segment of the exact optimum '
+                     f'(bench/metrics.py)')
+        lines.append(f'  raw path clearance min {fmt(tg["clearance_min"], 4)} m (below '
+                     f'safety_margin in {len(tg["margin_violations"])} scenes, inside an '
+                     f'obstacle in {len(tg["collisions"])}); escapes marked beyond the goal in '
+                     f'{len(tg["escapes_beyond_goal"])} scenes; Bug2 fallback in '
+                     f'{len(tg["fallback_scenes"])} scenes; repeated plans disagree in '
+                     f'{len(tg["inconsistent"])}')
+        if tg['failures']:
+            lines.append('  improved failed on: ' + ', '.join(
+                f'{n} ({s})' for n, s, _ in tg['failures'][:8])
+                + (' ...' if len(tg['failures']) > 8 else ''))
     sp = results.get('speed', {})
     if 'error' not in sp and sp:
         lines += [
@@ -93,8 +119,8 @@ def summary_text(results: Dict[str, Dict[str, Any]], n_random: int, quick: bool)
         lines.append('  ' + ', '.join(
             f'{m} {pct(st["median"])} (p95 {pct(st["p95"])}, {fmt(sh["ms"][m], 2)} ms)'
             for m, st in allg.items()))
-        lines.append(table(['scene', 'raw (m)', 'paper', 'farthest', 'optimal',
-                            'Hu et al. 2019', 'optimum (m)'], sh['paper_scenes']))
+        lines.append(table(['scene', 'raw (m)', *SHORTENING_MODES, 'Hu et al. 2019',
+                            'optimum (m)'], sh['paper_scenes']))
     op = results.get('optimality', {})
     if op and 'error' not in op:
         allg = op['groups']['all']
@@ -123,6 +149,8 @@ def summary_text(results: Dict[str, Dict[str, Any]], n_random: int, quick: bool)
                 f'{fmt(rt["planning_ms"]["median"], 2)} ms, p95 '
                 f'{fmt(rt["planning_ms"]["p95"], 2)} ms; the rest (transport, messages, '
                 f'executors): median {fmt(rt["overhead_ms"]["median"], 2)} ms',
+                f'  round trip p95 target of issue 8 (<= 15 ms with 25 obstacles): '
+                f'{targets.verdict_text(targets.verdict("ros_p95_ms", rt["latency_ms"]["p95"]))}',
             ]
     return '\n'.join(lines)
 
@@ -147,6 +175,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser.add_argument('--goals', type=int, default=None,
                         help='goals of the ROS round trip (default 200, 20 with --quick)')
     parser.add_argument('--skip-ros', action='store_true', help='skip the ROS round trip')
+    parser.add_argument('--repeats', type=int, default=3,
+                        help='runs per timed plan of the targets, the minimum is kept (3)')
     args = parser.parse_args(argv)
     t0 = time.monotonic()
     folder = out_dir(args.out)
@@ -154,7 +184,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     failed: List[str] = []
     results: Dict[str, Dict[str, Any]] = {}
 
-    _section(f'scene set: built-in scenes + {n_random} solvable random scenes per group')
+    _section(f'scene set: built-in scenes, {n_random} solvable random scenes per group with '
+             f'and without bounds, U traps, unsolvable scenes')
     scenes = scene_set.build(n_random=n_random, seed=args.seed)
     print(scene_set.describe(scenes))
 
@@ -163,8 +194,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         scenes, quick=args.quick, out=folder, seed=args.seed), failed)
 
     _section('b. local minima')
-    improved = scene_set.plan_all(scenes, 'improved', label='planning improved')
-    classic = scene_set.plan_all(scenes, 'classic', label='planning classic')
+    timing = targets.time_plans(scenes, args.repeats,
+                                label=f'planning improved and classic (min of {args.repeats})')
+    improved = {name: t['improved'] for name, t in timing.items()}
+    classic = {name: t['classic'] for name, t in timing.items()}
     results['local_minima'] = _guard('local_minima', lambda: local_minima.run(
         scenes, out=folder, improved=improved, classic=classic), failed)
 
@@ -177,8 +210,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     results['optimality'] = _guard('optimality', lambda: optimality.run(
         scenes, out=folder, improved=improved, rows=rows), failed)
 
+    _section('e. targets of issue 8')
+    rows = results['shortening'].get('rows')
+    results['targets'] = _guard('targets', lambda: dict(targets.run(
+        scenes, out=folder, timing=timing, rows=rows), repeats=args.repeats), failed)
+
     if not args.skip_ros:
-        _section('e. ROS round trip')
+        _section('f. ROS round trip')
         results['ros_roundtrip'] = _guard('ros_roundtrip', lambda: ros_roundtrip.run(
             goals=args.goals, quick=args.quick, out=folder, seed=args.seed), failed)
         if 'error' in results['ros_roundtrip'] and 'ros_roundtrip' not in failed:

@@ -1,5 +1,8 @@
 """
-The seeded benchmark scene set: the paper-style scenes plus random 10 m x 10 m scenes.
+The seeded benchmark scene set: built-in, random, U-trap and unsolvable scenes.
+
+The paper-style built-in scenes, random 10 m x 10 m scenes with and without world bounds, a
+U-trap family and scenes without any path, in the groups below.
 
 Groups
 ------
@@ -12,14 +15,32 @@ Groups
     The four Fig. 13-like scenes ``paper_scene_1`` .. ``paper_scene_4``.
 ``random_r0.5``
     Scenes of :func:`apf_dwa_planner.core.scenes.random_scene` in the paper's 10 m x 10 m
-    world, corner to corner, with 5 to 25 obstacles (cycling through the counts) of the
-    paper's radius 0.5 m.
+    world (``world_bounds`` set to it), corner to corner, with 5 to 25 obstacles (cycling
+    through the counts) of the paper's radius 0.5 m.
 ``random_r0.2-1.0``
     The same with radii drawn uniformly from 0.2 m to 1.0 m.
+``random_r0.5_unbounded``, ``random_r0.2-1.0_unbounded``
+    The very scenes of the two groups above (same obstacles, start and goal) without
+    ``world_bounds``: the planner and the reference may leave the 10 m x 10 m square. A
+    path inside the bounds is a path in the plane, so they are solvable too; the optimum is
+    solved again without bounds (it may be shorter).
+``u_trap``
+    :func:`apf_dwa_planner.core.scenes.u_trap_scene` of inner size 2x3, 3x4, 4x5, 5x6 and 6x7
+    m (width x depth), four orientations, start in front of the pocket and inside it, with and
+    without world bounds (80 scenes).
+``unsolvable``
+    Scenes the reference solver proves to have no path with ``safety_margin``: the goal
+    enclosed by a closed ring of discs, the start enclosed by a ring (several ring sizes,
+    rings with surface gaps narrower than twice the margin, rings of small discs, a ring
+    amid random clutter; each bounded and unbounded), and walls of discs from world border
+    to border between start and goal (bounded only: without bounds a wall can be walked
+    round).
 
-Only scenes where a path keeping ``safety_margin`` from every obstacle exists are kept; the
-exact reference solver (:mod:`apf_dwa_planner.core.reference`) decides, and its optimum is
-stored with each scene for the optimality benchmark. Run this module to print the set.
+Every scene of the solvable groups has a path keeping ``safety_margin`` from every obstacle;
+the exact reference solver (:mod:`apf_dwa_planner.core.reference`) decides, and its optimum is
+stored with each scene. Random draws without a path are dropped; a built-in, U-trap or
+unsolvable scene that the reference classifies otherwise than intended raises (or, for a
+built-in scene, is dropped with a message). Run this module to print the set.
 
 """
 
@@ -28,6 +49,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 from dataclasses import dataclass
+import math
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 from apf_dwa_planner.core import plan
@@ -36,25 +58,176 @@ from apf_dwa_planner.core import PlanResult
 from apf_dwa_planner.core.reference import ReferencePath
 from apf_dwa_planner.core.reference import shortest_path
 from apf_dwa_planner.core.scenes import BUILTIN_SCENES
+from apf_dwa_planner.core.scenes import PAPER_WORLD
 from apf_dwa_planner.core.scenes import random_scene
 from apf_dwa_planner.core.scenes import Scene
+from apf_dwa_planner.core.scenes import u_trap_scene
 from common import add_common_arguments
 from common import Progress
 from common import random_count
 from common import table
 import numpy as np
 
-GROUPS: Tuple[str, ...] = ('traps', 'builtin', 'paper', 'random_r0.5', 'random_r0.2-1.0')
-"""Scene groups in report order."""
-
 RANDOM_GROUPS: Dict[str, Tuple[float, float]] = {
     'random_r0.5': (0.5, 0.5),
     'random_r0.2-1.0': (0.2, 1.0),
 }
-"""Radius range in m of each random group."""
+"""Radius range in m of each random group (bounded by the 10 m x 10 m world)."""
+
+UNBOUNDED_SUFFIX = '_unbounded'
+"""Suffix of the unbounded twin of a random group and of its scenes' names."""
+
+RANDOM_UNBOUNDED_GROUPS: Tuple[str, ...] = tuple(g + UNBOUNDED_SUFFIX for g in RANDOM_GROUPS)
+"""The random groups without world bounds."""
+
+ALL_RANDOM_GROUPS: Tuple[str, ...] = tuple(RANDOM_GROUPS) + RANDOM_UNBOUNDED_GROUPS
+"""Every random group, bounded and unbounded ("the random scenes" of the targets)."""
+
+BUILTIN_GROUPS: Tuple[str, ...] = ('traps', 'builtin', 'paper')
+"""Groups of the built-in scenes."""
+
+U_TRAP_GROUP = 'u_trap'
+"""Group of the U-trap family."""
+
+UNSOLVABLE_GROUP = 'unsolvable'
+"""Group of the scenes without a path."""
+
+GROUPS: Tuple[str, ...] = BUILTIN_GROUPS + ALL_RANDOM_GROUPS + (U_TRAP_GROUP, UNSOLVABLE_GROUP)
+"""Scene groups in report order."""
 
 OBSTACLE_COUNTS: Tuple[int, ...] = tuple(range(5, 26))
 """Obstacle counts of the random scenes, used in turn (5 .. 25)."""
+
+U_TRAP_SIZES: Tuple[Tuple[float, float], ...] = ((2, 3), (3, 4), (4, 5), (5, 6), (6, 7))
+"""Inner width x depth in m of the U traps."""
+
+U_TRAPS: Tuple[Tuple[float, float, int, bool, bool], ...] = tuple(
+    (w, d, orientation, inside, bounded) for w, d in U_TRAP_SIZES for orientation in range(4)
+    for inside in (False, True) for bounded in (False, True))
+"""Arguments ``(width, depth, orientation, start_inside, bounded)`` of the 80 U traps."""
+
+
+def _ring(centre: Sequence[float], ring_radius: float, radius: float, gap: float
+          ) -> np.ndarray:
+    """
+    Return discs of ``radius`` evenly on a circle, at most ``gap`` apart surface to surface.
+
+    Parameters
+    ----------
+    centre : sequence of float
+        Centre (x, y) of the ring in m.
+    ring_radius : float
+        Radius in m of the circle through the disc centres.
+    radius : float
+        Disc radius in m.
+    gap : float
+        Largest free gap in m between neighbouring discs (0 for touching discs).
+
+    Returns
+    -------
+    ndarray, shape (N, 3)
+
+    """
+    n = max(3, math.ceil(math.pi / math.asin(min(1.0, (2 * radius + gap) / (2 * ring_radius)))))
+    a = np.arange(n) * 2.0 * math.pi / n
+    return np.column_stack([centre[0] + ring_radius * np.cos(a),
+                            centre[1] + ring_radius * np.sin(a), np.full(n, radius)])
+
+
+def _chain(polyline: Sequence[Sequence[float]], radii: Sequence[float], gap: float
+           ) -> np.ndarray:
+    """
+    Return discs along ``polyline``, neighbours at most ``gap`` apart surface to surface.
+
+    The discs take the radii of ``radii`` in turn; the centres are placed along the polyline
+    at arc-length spacing ``r_i + r_j + gap``, so the straight gap is at most ``gap``. The
+    first centre is the polyline's first vertex, the last one its last vertex.
+
+    Parameters
+    ----------
+    polyline : sequence of (x, y)
+        Vertices in m.
+    radii : sequence of float
+        Radii in m, cycled.
+    gap : float
+        Largest surface gap in m.
+
+    Returns
+    -------
+    ndarray, shape (N, 3)
+
+    """
+    pts = np.asarray(polyline, dtype=float)
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    total = float(cum[-1])
+    arcs = [0.0]
+    k = 0
+    while True:
+        step = radii[k % len(radii)] + radii[(k + 1) % len(radii)] + gap
+        if arcs[-1] + step >= total:
+            break
+        arcs.append(arcs[-1] + step)
+        k += 1
+    arcs.append(total)
+    xs = np.interp(arcs, cum, pts[:, 0])
+    ys = np.interp(arcs, cum, pts[:, 1])
+    rs = [radii[i % len(radii)] for i in range(len(arcs))]
+    return np.column_stack([xs, ys, rs])
+
+
+def _unsolvable_scenes(seed: int) -> Dict[str, Scene]:
+    """Return every unsolvable variant by name (see the module docstring)."""
+    world = PAPER_WORLD
+    out: Dict[str, Scene] = {}
+
+    def add(name: str, description: str, start: Sequence[float], goal: Sequence[float],
+            obstacles: np.ndarray, bounded: Tuple[bool, ...] = (False, True)) -> None:
+        for b in bounded:
+            full = name + ('_bounded' if b else '')
+            out[full] = Scene(full, description, start=start, goal=goal, obstacles=obstacles,
+                              world_bounds=world if b else ())
+
+    rng = np.random.default_rng(seed * 100000 + 90000)
+    for end in ('goal', 'start'):
+        start, goal = ((1.0, 5.0), (6.5, 5.0)) if end == 'goal' else ((3.5, 5.0), (9.0, 5.0))
+        centre = goal if end == 'goal' else start
+        for ring_radius, radius, gap in ((1.0, 0.5, 0.0), (1.5, 0.5, 0.3), (2.5, 0.5, 0.1),
+                                         (1.2, 0.2, 0.3)):
+            add(f'{end}_ring_R{ring_radius:g}_r{radius:g}_gap{gap:g}',
+                f'The {end} enclosed by a ring of radius {ring_radius:g} m of discs r = '
+                f'{radius:g} m, surface gaps <= {gap:g} m', start, goal,
+                _ring(centre, ring_radius, radius, gap))
+        # A ring round the corner of a random scene: with bounds the ring and the border
+        # close it together.
+        clutter = random_scene(seed * 100000 + 90000 + (end == 'start'), n_obstacles=15)
+        corner = clutter.goal if end == 'goal' else clutter.start
+        ring = _ring(corner, 1.5, 0.5, 0.2)
+        far = np.hypot(clutter.obstacles[:, 0] - corner[0],
+                       clutter.obstacles[:, 1] - corner[1]) > 2.5
+        add(f'{end}_ring_clutter', f'The {end} in a corner enclosed by a ring amid 15 random '
+            f'discs', clutter.start, clutter.goal,
+            np.vstack([clutter.obstacles[far], ring]))
+    walls = [
+        ('wall_straight', 'A straight wall of touching discs r = 0.5 m at x = 5 m',
+         (1.0, 5.0), (9.0, 5.0), _chain([(5.0, 0.0), (5.0, 10.0)], [0.5], 0.0)),
+        ('wall_straight_gaps', 'A straight wall at x = 5 m with 0.3 m gaps (< 2 x margin)',
+         (1.0, 5.0), (9.0, 5.0), _chain([(5.0, 0.0), (5.0, 10.0)], [0.5], 0.3)),
+        ('wall_diagonal', 'A diagonal wall from (0, 10) to (10, 0) across the corner-to-'
+         'corner line', (0.5, 0.5), (9.5, 9.5),
+         _chain([(0.0, 10.0), (10.0, 0.0)], [0.5], 0.1)),
+        ('wall_zigzag', 'A zigzag wall of discs r = 0.3..0.7 m with gaps of 0.25 m',
+         (1.0, 5.0), (9.0, 5.0),
+         _chain([(4.0, 0.0), (6.0, 2.5), (4.0, 5.0), (6.0, 7.5), (4.0, 10.0)],
+                list(rng.uniform(0.3, 0.7, 7)), 0.25)),
+    ]
+    for name, description, start, goal, obstacles in walls:
+        add(name, description, start, goal, obstacles, bounded=(True,))
+    return out
+
+
+UNSOLVABLE_NAMES: Tuple[str, ...] = tuple(_unsolvable_scenes(0))
+"""Names of the unsolvable variants (bounded ones end in ``_bounded``)."""
 
 
 @dataclass(frozen=True)
@@ -69,7 +242,8 @@ class BenchScene:
     group : str
         One of :data:`GROUPS`.
     reference : ReferencePath
-        Exact shortest path with clearance ``safety_margin`` inside the world bounds.
+        Exact shortest path with clearance ``safety_margin`` inside the world bounds (when
+        the scene has them); ``exists`` is false for the ``unsolvable`` group.
 
     """
 
@@ -83,8 +257,13 @@ class BenchScene:
         return self.scene.name
 
     @property
+    def solvable(self) -> bool:
+        """Whether a path with the safety margin exists."""
+        return bool(self.reference.exists)
+
+    @property
     def optimum(self) -> float:
-        """Length in m of the exact shortest path with the safety margin."""
+        """Length in m of the exact shortest path with the safety margin (inf if none)."""
         return self.reference.length
 
     def config(self, base: Optional[PlannerConfig] = None, **changes: object) -> PlannerConfig:
@@ -111,31 +290,49 @@ class BenchScene:
 
 
 def solve_reference(scene: Scene, clearance: float) -> ReferencePath:
-    """Exact shortest path of ``scene`` with ``clearance`` inside its world bounds."""
+    """Exact shortest path of ``scene`` with ``clearance``, inside its world bounds if any."""
     bounds = scene.world_bounds if scene.world_bounds else None
     return shortest_path(scene.start, scene.goal, scene.obstacles, clearance, bounds)
 
 
 def build(n_random: int = 200, seed: int = 0, clearance: Optional[float] = None,
-          verbose: bool = True) -> List[BenchScene]:
+          verbose: bool = True, unbounded: bool = True,
+          u_traps: Optional[Sequence[Tuple[float, float, int, bool, bool]]] = None,
+          unsolvable: Optional[Sequence[str]] = None) -> List[BenchScene]:
     """
     Build the seeded scene set.
 
     Parameters
     ----------
     n_random : int
-        Solvable scenes per random group (>= 200 for the quoted figures).
+        Solvable scenes per bounded random group (>= 200 for the quoted figures); the
+        unbounded groups hold the same scenes.
     seed : int
         Base seed; scene ``k`` of a group uses seed ``seed * 100000 + offset + k``.
     clearance : float, optional
         Clearance in m a path must keep; ``PlannerConfig().safety_margin`` by default.
     verbose : bool
         Print progress and the dropped built-in scenes.
+    unbounded : bool
+        Add the random groups' unbounded twins.
+    u_traps : sequence of tuple, optional
+        ``(width, depth, orientation, start_inside, bounded)`` of the U traps; all of
+        :data:`U_TRAPS` when omitted, none when empty.
+    unsolvable : sequence of str, optional
+        Names (from :data:`UNSOLVABLE_NAMES`) of the unsolvable scenes; all when omitted,
+        none when empty.
 
     Returns
     -------
     list of BenchScene
-        The built-in scenes first, then the random groups, each in seed order.
+        The built-in scenes first, then the random groups, each in seed order, then the
+        U traps and the unsolvable scenes (in :data:`GROUPS` order).
+
+    Raises
+    ------
+    RuntimeError
+        When a U trap has no path, an unsolvable scene has one (or fails for another
+        reason than ``unreachable``), or a random group cannot be filled.
 
     """
     if clearance is None:
@@ -152,6 +349,7 @@ def build(n_random: int = 200, seed: int = 0, clearance: Optional[float] = None,
         elif verbose:
             print(f'  scene set: dropped built-in {name}: no path with the safety margin '
                   f'({ref.reason})', flush=True)
+    twins: List[BenchScene] = []
     for g, (group, radius) in enumerate(RANDOM_GROUPS.items()):
         progress = Progress(f'scene set {group}', n_random) if verbose else None
         kept = 0
@@ -170,13 +368,44 @@ def build(n_random: int = 200, seed: int = 0, clearance: Optional[float] = None,
                 dropped += 1
                 continue
             out.append(BenchScene(scene, group, ref))
+            if unbounded:
+                free = dataclasses.replace(scene, name=scene.name + UNBOUNDED_SUFFIX,
+                                           world_bounds=())
+                free_ref = solve_reference(free, clearance)
+                if not free_ref.exists:  # cannot happen: the bounded path is a path
+                    raise RuntimeError(f'{free.name}: no path without bounds but one with')
+                twins.append(BenchScene(free, group + UNBOUNDED_SUFFIX, free_ref))
             kept += 1
             if progress is not None:
                 progress.step()
         if verbose:
-            print(f'  scene set {group}: kept {kept}, dropped {dropped} without a path',
-                  flush=True)
+            print(f'  scene set {group}: kept {kept}, dropped {dropped} without a path'
+                  + (' (and as many unbounded twins)' if unbounded else ''), flush=True)
+    out.extend(twins)
+    for args in (U_TRAPS if u_traps is None else u_traps):
+        scene = u_trap_scene(*args)
+        ref = solve_reference(scene, clearance)
+        if not ref.exists:
+            raise RuntimeError(f'{scene.name}: the U trap has no path ({ref.reason})')
+        out.append(BenchScene(scene, U_TRAP_GROUP, ref))
+    variants = _unsolvable_scenes(seed)
+    names = UNSOLVABLE_NAMES if unsolvable is None else tuple(unsolvable)
+    for name in names:
+        scene = variants[name]
+        ref = solve_reference(scene, clearance)
+        if ref.exists or ref.reason != 'unreachable':
+            raise RuntimeError(f'{name}: meant to be unsolvable, but the reference says '
+                               f'{ref.reason} (length {ref.length:.3f} m)')
+        out.append(BenchScene(scene, UNSOLVABLE_GROUP, ref))
+    if verbose and (u_traps is None or u_traps or names):
+        print(f'  scene set: {sum(s.group == U_TRAP_GROUP for s in out)} U traps, '
+              f'{len(names)} unsolvable scenes (checked with the reference)', flush=True)
     return out
+
+
+def solvable(scenes: Sequence[BenchScene]) -> List[BenchScene]:
+    """Return the scenes that have a path (every group but ``unsolvable``)."""
+    return [s for s in scenes if s.solvable]
 
 
 def plan_all(scenes: Sequence[BenchScene], method: str = 'improved',
@@ -235,20 +464,22 @@ def subset(scenes: Sequence[BenchScene], per_group: int) -> List[BenchScene]:
     """Return the first ``per_group`` scenes of each group (all built-in ones are kept)."""
     out: List[BenchScene] = []
     for name, members in by_group(scenes).items():
-        out.extend(members if name in ('traps', 'builtin', 'paper') else members[:per_group])
+        out.extend(members if name in BUILTIN_GROUPS else members[:per_group])
     return out
 
 
 def describe(scenes: Sequence[BenchScene]) -> str:
-    """Return a table of the groups: scene count, obstacle counts and optimum lengths."""
+    """Return a table of the groups: scene count, obstacle counts, bounds and optima."""
     rows = []
     for name, members in by_group(scenes).items():
         counts = [len(s.scene.obstacles) for s in members]
-        opt = [s.optimum for s in members]
-        rows.append([name, len(members), f'{min(counts)}..{max(counts)}',
-                     f'{np.median(opt):.2f}', f'{min(opt):.2f}..{max(opt):.2f}'])
-    return table(['group', 'scenes', 'obstacles', 'optimum median (m)', 'optimum range (m)'],
-                 rows)
+        opt = [s.optimum for s in members if s.solvable]
+        bounded = sum(1 for s in members if s.scene.world_bounds)
+        rows.append([name, len(members), f'{min(counts)}..{max(counts)}', bounded,
+                     f'{np.median(opt):.2f}' if opt else '-',
+                     f'{min(opt):.2f}..{max(opt):.2f}' if opt else 'no path'])
+    return table(['group', 'scenes', 'obstacles', 'with bounds', 'optimum median (m)',
+                  'optimum range (m)'], rows)
 
 
 def run_main(doc: str, run: Callable[..., object], argv: Optional[Sequence[str]]) -> int:
@@ -280,7 +511,7 @@ def run_main(doc: str, run: Callable[..., object], argv: Optional[Sequence[str]]
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Build the scene set and print its groups."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     add_common_arguments(parser)
     args = parser.parse_args(argv)
     scenes = build(n_random=random_count(args), seed=args.seed)

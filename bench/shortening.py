@@ -3,7 +3,8 @@ Shortening: shortened / raw path length per scene for every shortening mode.
 
 Every successful improved plan's raw path is shortened with each mode of
 :data:`apf_dwa_planner.core.SHORTENING_MODES` (``'paper'`` is the greedy pass of Section IV;
-the others are the better variants offered beside it) with the planner's ``safety_margin``.
+the others are the better variants offered beside it; ``'taut'`` pulls the path taut with
+vertices off the raw points) with the planner's ``safety_margin``.
 Prints medians and p95 of the ratio per group and mode, the time each mode takes, and the four
 Fig. 13-like scenes beside the paper's 90.96 %, 87.70 %, 87.84 % and 93.29 %. The paper's
 scenes are not published, so ours are look-alikes: compare the size of the effect, not the
@@ -41,7 +42,7 @@ PAPER_RATIOS: Dict[str, float] = {
 def shorten_all(scenes: Sequence[BenchScene], improved: Dict[str, PlanResult]
                 ) -> List[Dict[str, Any]]:
     """
-    Shorten every successful raw path with every mode.
+    Shorten every successful raw path of a solvable scene with every mode.
 
     Returns
     -------
@@ -55,7 +56,7 @@ def shorten_all(scenes: Sequence[BenchScene], improved: Dict[str, PlanResult]
     rows = []
     for bs in scenes:
         result = improved[bs.name]
-        if not result.success:
+        if not result.success or not bs.solvable:
             continue
         config = bs.config()
         row: Dict[str, Any] = {'name': bs.name, 'group': bs.group,
@@ -94,7 +95,8 @@ def _plot_paper_scenes(scenes: Sequence[BenchScene], rows: List[Dict[str, Any]],
         raw = row['raw_path']
         ax.plot(raw[:, 0], raw[:, 1], '-', color='tab:blue', lw=1,
                 label=f'raw {row["raw"]:.2f} m')
-        for mode, colour in zip(SHORTENING_MODES, ('tab:red', 'tab:orange', 'tab:green')):
+        colours = ('tab:red', 'tab:orange', 'tab:green', 'tab:purple', 'tab:brown')
+        for mode, colour in zip(SHORTENING_MODES, colours):
             p = row[f'path_{mode}']
             ax.plot(p[:, 0], p[:, 1], 'o-', ms=3, color=colour, lw=1.2,
                     label=f'{mode} {pct(row[f"ratio_{mode}"], 1)}')
@@ -120,7 +122,7 @@ def run(scenes: Optional[Sequence[BenchScene]] = None, quick: bool = False,
     Parameters
     ----------
     scenes : sequence of BenchScene, optional
-        The scene set (built when omitted).
+        The scene set (built when omitted); its unsolvable scenes are left out.
     quick : bool
         20 random scenes per group instead of 200 when the set is built here.
     out : Path, optional
@@ -139,7 +141,7 @@ def run(scenes: Optional[Sequence[BenchScene]] = None, quick: bool = False,
 
     """
     folder = out_dir(out)
-    scenes = scene_set.scenes_or_build(scenes, quick, seed)
+    scenes = scene_set.solvable(scene_set.scenes_or_build(scenes, quick, seed))
     print(f'shortening: {len(scenes)} scenes, modes {", ".join(SHORTENING_MODES)}', flush=True)
     improved = scene_set.plans_or_make(improved, scenes, 'improved', 'shortening improved')
     rows = shorten_all(scenes, improved)
