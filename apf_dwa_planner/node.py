@@ -73,6 +73,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 import re
+import signal
 import sys
 import traceback
 from typing import Any, Dict, List, Optional, Sequence, Tuple
@@ -124,6 +125,7 @@ from rclpy.qos import HistoryPolicy
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
 from rclpy.serialization import deserialize_message
+from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Header
 from visualization_msgs.msg import MarkerArray
 
@@ -220,6 +222,7 @@ class PlannerNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
+        _guard_parameter_services(self)
         try:
             self._values, self._settings = self._declare_parameters()
         except ParameterError:
@@ -663,6 +666,43 @@ def _init_error_line(error: Exception) -> str:
     return text
 
 
+def _guard_parameter_services(node: Node) -> None:
+    """
+    Answer a malformed set-parameters request with a rejection instead of an exception.
+
+    rclpy's own parameter services raise on a ``ParameterValue`` of unknown type (``99 is
+    not a valid Parameter.Type``) inside the executor and leave the request unanswered. The
+    guard catches that, logs one warning line naming the problem, and answers every
+    parameter of the request as not set, with the reason.
+    """
+    from rcl_interfaces.srv import SetParameters
+    from rcl_interfaces.srv import SetParametersAtomically
+
+    def guarded(callback, atomic):
+        def serve(request, response):
+            try:
+                return callback(request, response)
+            except (ValueError, TypeError) as error:
+                reason = f'malformed request: {error}'
+                node.get_logger().warning(f'set_parameters refused a {reason}')
+                if atomic:
+                    response.result = SetParametersResult(successful=False, reason=reason)
+                else:
+                    response.results = [SetParametersResult(successful=False, reason=reason)
+                                        for _ in request.parameters]
+                return response
+        return serve
+
+    for service in node.services:
+        if service.srv_type in (SetParameters, SetParametersAtomically):
+            service.callback = guarded(service.callback,
+                                       service.srv_type is SetParametersAtomically)
+
+
+SPIN_TIMEOUT = 0.1
+"""Longest wait in s of one spin, so that SIGINT and SIGTERM are noticed at once."""
+
+
 def _spin(node: Node) -> None:
     """
     Serve the node until shutdown; a failing callback is logged, and the node goes on.
@@ -679,7 +719,7 @@ def _spin(node: Node) -> None:
     try:
         while rclpy.ok():
             try:
-                executor.spin_once()
+                executor.spin_once(timeout_sec=SPIN_TIMEOUT)
             except (KeyboardInterrupt, ExternalShutdownException):
                 raise
             except Exception as error:
@@ -714,7 +754,12 @@ def main(args: Optional[List[str]] = None) -> int:
     # levels given with --ros-args --log-level are applied by init and win.
     set_logger_level('rcl', LoggingSeverity.FATAL)
     try:
-        rclpy.init(args=args)
+        # rclpy's own SIGINT handling triggers the executors' guard conditions from a thread
+        # of its own, which can race the executor's shutdown and crash the process (about 1
+        # in 100 SIGINTs here). Without it SIGINT raises KeyboardInterrupt in this thread and
+        # SIGTERM is mapped to the same; the spin loop wakes every SPIN_TIMEOUT to notice.
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        signal.signal(signal.SIGTERM, signal.default_int_handler)
     except Exception as error:  # rclpy's RCLError (a private type): bad --ros-args or file
         get_logger(NODE_NAME).fatal(f'cannot start: {_init_error_line(error)}')
         return 1
@@ -738,7 +783,10 @@ def main(args: Optional[List[str]] = None) -> int:
     finally:
         if node is not None:
             node.destroy_node()
-        rclpy.try_shutdown()
+        try:
+            rclpy.try_shutdown()
+        except Exception:  # rclpy's RCLError: the SIGINT handler shut the context down
+            pass           # between try_shutdown's check and its call; it is down either way
     return 0
 
 

@@ -3,8 +3,9 @@ Paper-style pictures of plans: one scene (Figs. 10-13) and a summary bar chart (
 
 Colours follow Hu et al. 2019: the classic APF path is blue, the improved method's raw path
 green, the shortened path red; escape points (local minima left by the Section III.B
-escape) are orange triangles. A failed plan is never hidden: its partial path is drawn with
-an ``x`` at its end and its status is written in the legend.
+escape) are orange triangles and the points where the escape met the boundary white circles.
+A failed plan is never hidden: its partial path is drawn with an ``x`` at its end and its
+status is written in the legend.
 
 matplotlib is imported inside the functions (the package imports without it) and used
 through :class:`matplotlib.figure.Figure` with the Agg canvas, so nothing here touches
@@ -146,14 +147,20 @@ def _draw_result(axes: Any, result: Optional[PlanResult], label: str, colour: st
 
 
 def _draw_escapes(axes: Any, result: PlanResult) -> None:
-    """Underlay the escape steps (Section III.B) and mark where each local minimum was."""
+    """Underlay the escapes (Section III.B), mark each local minimum and each hit point."""
     raw = _as_path(result.raw_path)
     for i, escape in enumerate(result.escapes):
         segment = raw[escape.start_index:escape.end_index + 1]
         if len(segment) > 1:
             axes.plot(segment[:, 0], segment[:, 1], color=IMPROVED_COLOUR, lw=6.0, alpha=0.3,
                       solid_capstyle='round', zorder=2.5,
-                      label='escape steps (DWA-style)' if i == 0 else None)
+                      label='escape (boundary following)' if i == 0 else None)
+    hits = np.array([raw[e.hit_index] for e in result.escapes if 0 <= e.hit_index < len(raw)],
+                    dtype=np.float64).reshape(-1, 2)
+    if len(hits):
+        axes.plot(hits[:, 0], hits[:, 1], linestyle='none', marker='o', ms=6,
+                  color=IMPROVED_COLOUR, mfc='white', mec=IMPROVED_COLOUR, mew=1.6, zorder=5,
+                  label='hit points (boundary met)')
     points = np.array([e.point for e in result.escapes], dtype=np.float64).reshape(-1, 2)
     escaped = sum(1 for e in result.escapes if e.escaped)
     axes.plot(points[:, 0], points[:, 1], linestyle='none', marker='^', ms=12,

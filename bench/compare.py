@@ -47,7 +47,6 @@ from common import random_count
 from common import REPO_ROOT
 from common import stats
 from common import table
-import metrics
 import scene_set
 from scene_set import BenchScene
 import targets
@@ -66,10 +65,7 @@ def scene_data(scenes: Sequence[BenchScene]) -> List[Dict[str, Any]]:
              'goal': [float(v) for v in s.scene.goal],
              'obstacles': s.scene.obstacles.tolist(),
              'world_bounds': list(s.scene.world_bounds),
-             'parameters': dict(s.scene.parameters),
-             'overshoot_directions': metrics.overshoot_directions(
-                 s.scene.start, s.scene.goal, s.reference.path if s.solvable else None
-             ).tolist()} for s in scenes]
+             'parameters': dict(s.scene.parameters)} for s in scenes]
 
 
 def extract(revision: str, folder: Path) -> Path:

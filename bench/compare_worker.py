@@ -57,8 +57,7 @@ def run_scenes(scenes: Sequence[Dict[str, Any]], plan: Callable[..., Any],
     ----------
     scenes : sequence of dict
         ``name``, ``group``, ``solvable``, ``start``, ``goal``, ``obstacles`` (list of
-        triples), ``world_bounds`` (list, empty for none), ``parameters`` (dict),
-        ``overshoot_directions`` (list of unit vectors, see :mod:`metrics`).
+        triples), ``world_bounds`` (list, empty for none) and ``parameters`` (dict).
     plan : callable
         The revision's ``plan(start, goal, obstacles, config, method=)``.
     config_cls : callable
@@ -88,8 +87,7 @@ def run_scenes(scenes: Sequence[Dict[str, Any]], plan: Callable[..., Any],
         cls, t_cls = _timed(plan, scene, config, 'classic', repeats)
         ok = imp.status.value == 'SUCCESS'
         beyond = (metrics.overshoot(np.asarray(imp.raw_path), scene['goal'],
-                                    config.goal_tolerance,
-                                    np.asarray(scene['overshoot_directions']))[0]
+                                    config.goal_tolerance)[0]
                   if ok else float('nan'))
         record = {
             'name': scene['name'], 'status': imp.status.value,

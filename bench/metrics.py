@@ -6,100 +6,37 @@ next to an older revision of the core.
 
 Overshoot
 ---------
-The raw path *overshoots* the goal when, after it first came near the goal, it goes past it.
-"Past" is judged along the directions of :func:`overshoot_directions`: the direction from the
-start to the goal and the direction in which the exact shortest path arrives at the goal (the
-unit vector of its last segment). Let ``k`` be the first raw point within ``approach_radius``
-(1 m, ten steps of Table I) of the goal ``g``. A raw point ``p`` from ``k`` on overshoots when
-it is farther than ``goal_tolerance`` from ``g`` and lies more than ``goal_tolerance`` beyond
-``g`` along every one of these directions ``u``: ``min_u (p - g) . u > goal_tolerance``. The
-overshoot of a path is the largest such ``min_u (p - g) . u`` (0 when there is none).
+The raw path *overshoots* the goal when, once near it, it goes past it and has to come back:
+after the first raw point within ``approach_radius`` (1 m, ten steps of Table I) of the goal,
+some later point is farther from the goal than the closest approach so far by more than
+``goal_tolerance``. The overshoot of a path is the largest such retreat in m (0 when there
+is none). ``paper_scene_3`` of issue 8 before the rewrite went on to x = 9.87 m with the
+goal at 9.5 m and came back: an overshoot of about 0.3 m. A path that comes round an obstacle
+next to the goal and reaches it from the far side, getting closer all the while, does not
+overshoot.
 
-Why so: detours before the path first came near the goal are not overshoot; a path that
-swings round the goal and comes back into it from the far side is (``paper_scene_3`` of
-issue 8 before the rewrite: up to x = 9.87 m with the goal at 9.5 m, entering from +x), which
-the path's own final heading would call an approach; and a path that passes an obstacle next
-to the goal on the other side than the optimum, and so arrives from another side, is not
-flagged unless it is also beyond the goal as seen from the start. Without any direction the
-path's own approach direction is used (from the point before ``k`` to ``g``).
-
-An escape *marked beyond the goal* is a local minimum detected during the final approach (at
-raw index ``k`` or later) whose point lies beyond the goal by the same rule.
+A *local minimum near the goal* is one detected after that first point within
+``approach_radius``: the planner should walk onto a goal that close instead.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Optional, Sequence, Tuple
+from typing import Sequence, Tuple
 
 import numpy as np
 
 APPROACH_RADIUS = 1.0
-"""Radius in m around the goal at whose first entry the final approach direction is taken."""
+"""Radius in m around the goal; see the module docstring."""
 
 MICRO_STEPS = 3
 """An escape of fewer steps than this is a micro-escape."""
 
 
-def overshoot_directions(start: Sequence[float], goal: Sequence[float],
-                         reference_path: Optional[np.ndarray] = None) -> np.ndarray:
+def approach_index(path: np.ndarray, goal: Sequence[float],
+                   approach_radius: float = APPROACH_RADIUS) -> int:
     """
-    Return the directions along which overshoot is judged (see the module docstring).
-
-    Parameters
-    ----------
-    start, goal : sequence of float
-        Start and goal (x, y) in m.
-    reference_path : ndarray, shape (K, 2), optional
-        The exact shortest path, start to goal.
-
-    Returns
-    -------
-    ndarray, shape (D, 2)
-        Start-to-goal unit vector and the optimum's arrival direction (those defined).
-
-    """
-    out = []
-    d = np.asarray(goal, dtype=float) - np.asarray(start, dtype=float)
-    norm = math.hypot(d[0], d[1])
-    if norm > 1e-9:
-        out.append(d / norm)
-    if reference_path is not None:
-        u = arrival_direction(reference_path)
-        if u is not None:
-            out.append(u)
-    return np.asarray(out, dtype=float).reshape(-1, 2)
-
-
-def arrival_direction(reference_path: np.ndarray) -> Optional[np.ndarray]:
-    """
-    Return the unit direction of the last segment of a polyline (None if it has none).
-
-    Parameters
-    ----------
-    reference_path : ndarray, shape (K, 2)
-        The exact shortest path, start to goal.
-
-    Returns
-    -------
-    ndarray, shape (2,), or None
-
-    """
-    pts = np.asarray(reference_path, dtype=float).reshape(-1, 2)
-    for i in range(len(pts) - 2, -1, -1):
-        d = pts[-1] - pts[i]
-        norm = math.hypot(d[0], d[1])
-        if norm > 1e-9:
-            return d / norm
-    return None
-
-
-def approach_direction(path: np.ndarray, goal: Sequence[float],
-                       approach_radius: float = APPROACH_RADIUS,
-                       directions: Optional[np.ndarray] = None
-                       ) -> Tuple[Optional[np.ndarray], int]:
-    """
-    Return the final approach direction of ``path`` and the index where the approach begins.
+    Return the index of the first raw point within ``approach_radius`` of the goal (-1: none).
 
     Parameters
     ----------
@@ -108,70 +45,23 @@ def approach_direction(path: np.ndarray, goal: Sequence[float],
     goal : sequence of float
         Goal (x, y) in m.
     approach_radius : float
-        See the module docstring.
-    directions : ndarray, shape (D, 2), optional
-        Directions of :func:`overshoot_directions`, returned as they are when given (and
-        D > 0); otherwise the path's own approach direction is returned, shape (1, 2).
+        Radius in m.
 
     Returns
     -------
-    tuple
-        ``(u, k)``: the directions, shape (D, 2) (None when the path never comes within
-        ``approach_radius`` of the goal, or starts on it and no direction is given) and the
-        index of the first point within ``approach_radius`` (-1 when there is none).
+    int
+        The index, or -1.
 
     """
     pts = np.asarray(path, dtype=float).reshape(-1, 2)
-    g = np.asarray(goal, dtype=float)
     if len(pts) == 0:
-        return None, -1
-    dist = np.hypot(pts[:, 0] - g[0], pts[:, 1] - g[1])
-    near = np.nonzero(dist <= approach_radius)[0]
-    if len(near) == 0:
-        return None, -1
-    k = int(near[0])
-    if directions is not None and len(directions):
-        return np.asarray(directions, dtype=float).reshape(-1, 2), k
-    before = pts[max(0, k - 1)]
-    d = g - before
-    norm = math.hypot(d[0], d[1])
-    if norm <= 1e-12:
-        return None, k
-    return (d / norm).reshape(1, 2), k
-
-
-def beyond_goal(points: np.ndarray, goal: Sequence[float], directions: np.ndarray,
-                goal_tolerance: float) -> np.ndarray:
-    """
-    Return how far each point lies beyond the goal along all ``directions`` (0 if not).
-
-    Parameters
-    ----------
-    points : ndarray, shape (N, 2)
-        Points in m.
-    goal : sequence of float
-        Goal (x, y) in m.
-    directions : ndarray, shape (D, 2) or (2,)
-        Unit directions.
-    goal_tolerance : float
-        Points within this distance of the goal, or at most this far beyond it, count 0.
-
-    Returns
-    -------
-    ndarray, shape (N,)
-        ``min_u (p - g) . u`` where the point overshoots (see the module docstring), else 0.
-
-    """
-    pts = np.asarray(points, dtype=float).reshape(-1, 2)
-    g = np.asarray(goal, dtype=float)
-    rel = pts - g
-    along = (rel @ np.asarray(directions, dtype=float).reshape(-1, 2).T).min(axis=1)
-    far = np.hypot(rel[:, 0], rel[:, 1]) > goal_tolerance
-    return np.where(far & (along > goal_tolerance), along, 0.0)
+        return -1
+    near = np.flatnonzero(np.hypot(pts[:, 0] - goal[0], pts[:, 1] - goal[1])
+                          <= approach_radius)
+    return int(near[0]) if len(near) else -1
 
 
 def overshoot(path: np.ndarray, goal: Sequence[float], goal_tolerance: float,
-              directions: Optional[np.ndarray] = None,
               approach_radius: float = APPROACH_RADIUS) -> Tuple[float, int]:
     """
     Return the overshoot of ``path`` past ``goal`` in m and the index of its worst point.
@@ -183,9 +73,7 @@ def overshoot(path: np.ndarray, goal: Sequence[float], goal_tolerance: float,
     goal : sequence of float
         Goal (x, y) in m.
     goal_tolerance : float
-        The planner's ``goal_tolerance`` in m.
-    directions : ndarray, shape (D, 2), optional
-        :func:`overshoot_directions`; the path's own approach direction when omitted.
+        The planner's ``goal_tolerance`` in m: smaller retreats do not count.
     approach_radius : float
         See the module docstring.
 
@@ -195,15 +83,16 @@ def overshoot(path: np.ndarray, goal: Sequence[float], goal_tolerance: float,
         ``(0.0, -1)`` when the path does not overshoot.
 
     """
-    u, k = approach_direction(path, goal, approach_radius, directions)
-    if u is None:
+    k = approach_index(path, goal, approach_radius)
+    if k < 0:
         return 0.0, -1
-    pts = np.asarray(path, dtype=float).reshape(-1, 2)
-    past = beyond_goal(pts[k:], goal, u, goal_tolerance)
-    if len(past) == 0 or past.max() <= 0.0:
+    pts = np.asarray(path, dtype=float).reshape(-1, 2)[k:]
+    dist = np.hypot(pts[:, 0] - goal[0], pts[:, 1] - goal[1])
+    retreat = dist - np.minimum.accumulate(dist)
+    i = int(np.argmax(retreat))
+    if retreat[i] <= goal_tolerance:
         return 0.0, -1
-    i = int(np.argmax(past))
-    return float(past[i]), k + i
+    return float(retreat[i]), k + i
 
 
 def min_clearance(path: np.ndarray, obstacles: np.ndarray) -> float:

@@ -64,14 +64,13 @@ def summary_text(results: Dict[str, Dict[str, Any]], n_random: int, quick: bool)
                   f'times are the min of {tg.get("repeats", 3)} runs):']
         lines.append(table(['figure', 'value', 'target', 'verdict'], tg['targets']))
         lines.append(f'  overshoot: after the raw path first comes within '
-                     f'{metrics.APPROACH_RADIUS:g} m of the goal, a point farther than '
-                     f'goal_tolerance from it and more than goal_tolerance beyond it both along '
-                     f'start -> goal and along the last segment of the exact optimum '
+                     f'{metrics.APPROACH_RADIUS:g} m of the goal, a later point farther from it '
+                     f'than the closest approach so far by more than goal_tolerance '
                      f'(bench/metrics.py)')
         lines.append(f'  raw path clearance min {fmt(tg["clearance_min"], 4)} m (below '
                      f'safety_margin in {len(tg["margin_violations"])} scenes, inside an '
-                     f'obstacle in {len(tg["collisions"])}); escapes marked beyond the goal in '
-                     f'{len(tg["escapes_beyond_goal"])} scenes; Bug2 fallback in '
+                     f'obstacle in {len(tg["collisions"])}); local minima near the goal in '
+                     f'{len(tg["minima_near_goal"])} scenes; Bug2 fallback in '
                      f'{len(tg["fallback_scenes"])} scenes; repeated plans disagree in '
                      f'{len(tg["inconsistent"])}')
         if tg['failures']:

@@ -16,7 +16,7 @@ without world bounds, the U-trap family, the unsolvable scenes):
   (median of the per-scene ratios <= 1.2). Each plan is timed as the minimum of ``repeats``
   runs (3), improved and classic interleaved; a run slower than 0.1 s is not repeated;
 * escapes per scene and the share of micro-escapes (fewer than 3 steps; target none);
-* overshoot past the goal (target none; defined in :mod:`metrics`) and escapes marked beyond
+* overshoot past the goal (target none; defined in :mod:`metrics`) and local minima met near
   the goal;
 * besides the issue's list: the raw paths' clearance (the planner promises ``safety_margin``)
   and whether repeated plans of one scene agree.
@@ -27,6 +27,7 @@ Times come from this run only; compare ratios, never absolute times across runs.
 from __future__ import annotations
 
 from collections import Counter
+import math
 from pathlib import Path
 import time
 from typing import Any, Dict, List, Optional, Sequence, Tuple
@@ -228,31 +229,25 @@ def evaluate(scenes: Sequence[BenchScene], timing: Dict[str, Dict[str, Any]],
                                      if getattr(e, 'fallback', False)})
     res['escape_steps'] = stats(k for _, k in steps)
 
-    # Overshoot, escapes beyond the goal, clearance.
+    # Overshoot, local minima near the goal, clearance.
     over, marked, clearance, taut_clear = [], [], {}, {}
     for s in ok:
         r = imp[s.name]
         config = s.config()
-        directions = metrics.overshoot_directions(s.scene.start, s.scene.goal,
-                                                  s.reference.path)
-        beyond, index = metrics.overshoot(r.raw_path, s.scene.goal, config.goal_tolerance,
-                                          directions)
-        if beyond > 0.0:
-            over.append((s.name, beyond, index))
-        u, k = metrics.approach_direction(r.raw_path, s.scene.goal, directions=directions)
-        late = [e for e in r.escapes if e.start_index >= k]
-        if u is not None and late:
-            points = np.array([e.point for e in late], dtype=float)
-            past = metrics.beyond_goal(points, s.scene.goal, u, config.goal_tolerance)
-            if past.max() > 0.0:
-                marked.append((s.name, float(past.max())))
+        retreat, index = metrics.overshoot(r.raw_path, s.scene.goal, config.goal_tolerance)
+        if retreat > 0.0:
+            over.append((s.name, retreat, index))
+        k = metrics.approach_index(r.raw_path, s.scene.goal)
+        late = [e for e in r.escapes if k >= 0 and e.start_index >= k]
+        if late:
+            marked.append((s.name, min(math.dist(e.point, s.scene.goal) for e in late)))
         clearance[s.name] = metrics.min_clearance(r.raw_path, s.scene.obstacles)
         row = by_row.get(s.name)
         if row is not None and 'path_taut' in row:
             taut_clear[s.name] = metrics.min_clearance(row['path_taut'], s.scene.obstacles)
     res['overshoot'] = sorted(over, key=lambda o: -o[1])
     res['overshoot_scenes'] = len(over)
-    res['escapes_beyond_goal'] = sorted(marked, key=lambda o: -o[1])
+    res['minima_near_goal'] = sorted(marked, key=lambda o: o[1])
     margin = {s.name: s.config().safety_margin for s in ok}
     res['clearance_min'] = min(clearance.values()) if clearance else float('nan')
     res['collisions'] = sorted(n for n, c in clearance.items() if c < -1e-9)
@@ -422,11 +417,11 @@ def run(scenes: Optional[Sequence[BenchScene]] = None, quick: bool = False,
         print('unsolvable scenes reported SUCCESS (the path must cross an obstacle): '
               + ', '.join(res['unsolvable_success']))
     if res['overshoot']:
-        print('\novershoot past the goal (m beyond it, see bench/metrics.py; raw index): '
+        print('\novershoot past the goal (m of retreat, see bench/metrics.py; raw index): '
               + ', '.join(f'{n} {b:.2f} @{i}' for n, b, i in res['overshoot'][:15]))
-    if res['escapes_beyond_goal']:
-        print('escapes marked beyond the goal: ' + ', '.join(
-            f'{n} {b:.2f} m' for n, b in res['escapes_beyond_goal'][:15]))
+    if res['minima_near_goal']:
+        print('local minima near the goal (m from it): ' + ', '.join(
+            f'{n} {b:.2f} m' for n, b in res['minima_near_goal'][:15]))
     if res['micro_scenes']:
         print(f'micro-escapes in {len(res["micro_scenes"])} scenes: '
               + ', '.join(res['micro_scenes'][:15]))

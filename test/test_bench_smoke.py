@@ -198,33 +198,24 @@ def test_metrics_overshoot_and_clearance(bench):
     goal = (5.0, 0.0)
     straight = np.column_stack([np.linspace(0.0, 5.0, 51), np.zeros(51)])
     assert metrics.overshoot(straight, goal, 0.1) == (0.0, -1)
-    # Past the goal by 0.4 m, then back to it.
+    # Within 0.1 m of the goal, then 0.4 m past it (a retreat of 0.3 m), then back to it.
     past = np.vstack([straight[:-1], [[5.2, 0.0], [5.4, 0.0], [5.2, 0.0], [5.0, 0.0]]])
-    beyond, index = metrics.overshoot(past, goal, 0.1)
-    assert beyond == pytest.approx(0.4) and index == 51
+    retreat, index = metrics.overshoot(past, goal, 0.1)
+    assert retreat == pytest.approx(0.3) and index == 51
     assert metrics.overshoot(past, goal, 0.5) == (0.0, -1)  # within the tolerance
-    along_x = metrics.overshoot_directions((0.0, 0.0), goal, straight)
-    assert along_x == pytest.approx(np.array([[1.0, 0.0], [1.0, 0.0]]))
     # A detour beyond the goal's line before the path came near the goal does not count.
     detour = np.vstack([[[0.0, 0.0], [6.0, 3.0], [6.0, 1.5]], straight[30:]])
-    assert metrics.overshoot(detour, goal, 0.1, along_x) == (0.0, -1)
-    # Swinging round the goal and coming back from the far side: the path's own approach
-    # direction (from below) misses it, the start -> goal direction (+x) does not.
-    swing = np.array([[4.8, -1.5], [4.8, -0.9], [5.3, -0.5], [5.5, 0.0], [5.3, 0.0],
+    assert metrics.overshoot(detour, goal, 0.1) == (0.0, -1)
+    # Swinging round the goal and coming back from the far side retreats from it: 0.5 m.
+    swing = np.array([[4.8, -1.5], [4.8, -0.9], [5.0, -0.3], [5.5, 0.0], [5.3, 0.0],
                       [5.0, 0.0]])
-    assert metrics.overshoot(swing, goal, 0.1)[0] == 0.0
-    assert metrics.overshoot(swing, goal, 0.1, along_x)[0] == pytest.approx(0.5)
-    # Arriving from another side than the optimum is not overshoot unless it is also beyond
-    # the goal as seen from the start.
-    from_below = np.array([[0.0, 0.0], [5.5, -3.0], [5.5, -0.9], [5.3, -0.4], [5.0, 0.0]])
-    ref = np.array([[0.0, 0.0], [3.0, 1.0], [3.0, 1.0], [5.0, 0.0]])
-    u = metrics.arrival_direction(ref)
-    assert u == pytest.approx(np.array([2.0, -1.0]) / math.sqrt(5.0))
-    assert metrics.arrival_direction(np.zeros((1, 2))) is None
-    both = metrics.overshoot_directions((0.0, 0.0), goal, ref)
-    assert len(both) == 2
-    assert metrics.overshoot(from_below, goal, 0.1, both[1:])[0] > 0.1
-    assert metrics.overshoot(from_below, goal, 0.1, both)[0] == pytest.approx(0.3)
+    retreat, index = metrics.overshoot(swing, goal, 0.1)
+    assert retreat == pytest.approx(0.5 - 0.3) and index == 3
+    # Coming round an obstacle and reaching the goal from the far side, closer all the
+    # while, is no overshoot.
+    round_it = np.array([[0.0, 0.0], [5.5, -3.0], [5.9, -0.9], [5.6, -0.3], [5.0, 0.0]])
+    assert metrics.overshoot(round_it, goal, 0.1) == (0.0, -1)
+    assert metrics.approach_index(round_it, goal) == 3
     obstacles = np.array([[2.5, 1.0, 0.5]])
     assert metrics.min_clearance(straight, obstacles) == pytest.approx(0.5)
     assert metrics.min_clearance(straight, np.array([[2.5, 0.2, 0.5]])) < 0.0

@@ -235,6 +235,7 @@ def test_reversal_at_the_world_border(monkeypatch):
         return -1                        # turn right: down along the wall, to the border
 
     monkeypatch.setattr(planner._Walk, '_turning_side', downwards)
+    monkeypatch.setattr(planner._Walk, '_way_round', lambda self, h, turn, reference: True)
     config = PlannerConfig(world_bounds=WORLD)
     result = plan(start, goal, obstacles, config)
     assert result.success, result.message

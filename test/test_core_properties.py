@@ -170,7 +170,8 @@ def test_classic_path_is_a_prefix_of_improved(scene):
 
     When classic APF succeeds the improved method meets no minimum either and returns the
     same raw path; when classic stops at a local minimum its path is the beginning of the
-    improved one, whose first escape starts at that point.
+    improved one, whose first escape starts at that point, unless the goal is within d_0 and
+    in sight: then the improved method walks straight onto it (part of the arrival).
     """
     start, goal, obstacles, bounds = scene
     config = PlannerConfig(world_bounds=bounds, max_iterations=3000, timeout=60.0)
@@ -184,7 +185,14 @@ def test_classic_path_is_a_prefix_of_improved(scene):
     elif classic.status is PlanStatus.NO_VALID_PATH and 'local minimum' in classic.message:
         n = len(classic.raw_path)
         np.testing.assert_array_equal(improved.raw_path[:n], classic.raw_path)
-        assert improved.escapes and improved.escapes[0].start_index == n - 1
+        if improved.escapes:
+            assert improved.escapes[0].start_index == n - 1
+        else:
+            stop, goal = classic.raw_path[-1], np.asarray(goal, float)
+            assert improved.success and math.dist(stop, goal) <= config.d_0
+            towards = improved.raw_path[n - 1:] - stop
+            cross = towards[:, 0] * (goal - stop)[1] - towards[:, 1] * (goal - stop)[0]
+            assert np.all(np.abs(cross) <= 1e-9)          # a straight line onto the goal
     else:
         assert improved.status is classic.status
         assert improved.message == classic.message

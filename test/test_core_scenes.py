@@ -131,7 +131,7 @@ def test_improved_reaches_the_goal_on_every_scene(name):
     assert result.optimized_length >= math.dist(scene.start, scene.goal) - 1e-9
 
 
-@pytest.mark.parametrize('name', TRAPS)
+@pytest.mark.parametrize('name', [n for n in TRAPS if n != 'goal_enclosed_near'])
 def test_escapes_recorded_on_trap_scenes(name):
     """Where classic APF stops, the improved plan records at least one finished escape."""
     scene = BUILTIN_SCENES[name]
@@ -143,6 +143,26 @@ def test_escapes_recorded_on_trap_scenes(name):
     first = result.escapes[0]
     # The first escape begins where classic APF stopped.
     np.testing.assert_array_equal(first.point, classic.raw_path[-1])
+
+
+def test_goal_enclosed_near_is_reached_straight():
+    """
+    Obstacles close round the goal stop classic APF 1.6 m before it, with the goal in sight.
+
+    That is no escape for the improved method: within d_0 of a goal it can see, it walks
+    straight onto it (the arrival rule).
+    """
+    scene = BUILTIN_SCENES['goal_enclosed_near']
+    config = config_for(scene)
+    classic = plan(scene.start, scene.goal, scene.obstacles, config, 'classic')
+    improved = plan(scene.start, scene.goal, scene.obstacles, config, 'improved')
+    assert classic.status is PlanStatus.NO_VALID_PATH
+    stop = classic.raw_path[-1]
+    assert math.dist(stop, scene.goal) <= config.d_0
+    assert improved.success and improved.escapes == ()
+    n = len(classic.raw_path)
+    np.testing.assert_array_equal(improved.raw_path[:n], classic.raw_path)
+    np.testing.assert_allclose(improved.raw_path[n - 1:, 1], scene.goal[1], atol=1e-9)
 
 
 @pytest.mark.parametrize('name', NAMES)

@@ -152,8 +152,8 @@ def test_parameter_service_of_the_process(tmp_path, domain, probe):
     Reject bad values through the SetParameters service and survive a malformed request.
 
     Bad values are rejected with a reason and change nothing (read back with
-    GetParameters); a malformed request (an unknown parameter type, which rclpy's own
-    service cannot handle) costs one error line, not the node.
+    GetParameters); a malformed request (an unknown parameter type, on which rclpy's own
+    service raises) is refused with the reason and one warning line, not the node.
     """
     with PlannerProcess(tmp_path, domain, '--params-file', str(PARAMS_FILE)) as proc:
         probe.wait_ready(proc)
@@ -188,12 +188,11 @@ def test_parameter_service_of_the_process(tmp_path, domain, probe):
             assert not result.successful, (name, value)
             assert name in result.reason and word in result.reason, result.reason
             assert read_back() == before, name
-        # A request rclpy cannot even parse: no answer comes, but the node goes on.
+        # A request rclpy cannot even parse is refused with the reason; the node goes on.
         bad = SetParameters.Request(parameters=[ParameterMsg(
             name='k_att', value=ParameterValue(type=99))])
-        probe.set_client.call_async(bad)
-        probe.spin_until(lambda: 'a callback failed' in proc.output(),
-                         'the error line about the malformed request', proc=proc)
+        refused = probe.call(probe.set_client, bad, 'set_parameters', proc).results[0]
+        assert not refused.successful and 'Parameter.Type' in refused.reason, refused.reason
         assert read_back() == before
         good = set_one('k_att', ParameterValue(type=T.PARAMETER_DOUBLE, double_value=6.0))
         assert good.successful, good.reason
@@ -213,12 +212,10 @@ def test_parameter_service_of_the_process(tmp_path, domain, probe):
         for path in (raw, optimized):
             assert_valid_path(path_from_msg(path), (0.0, 0.0), (6.0, 0.0), [rock])
         code, text = proc.finish()
-        assert code == 0
-        errors = error_lines(text)
-        assert len(errors) == 1 and 'Parameter.Type' in errors[0], errors
-        # The skipped callback's traceback is logged with it (a bug must stay visible), and
-        # it is the only one: the shutdown itself is clean.
-        assert text.count('Traceback') == 1, text
+        assert code == 0, text
+        assert error_lines(text) == [] and 'Traceback' not in text, text
+        warnings = [line for line in text.splitlines() if line.startswith('[WARN]')]
+        assert len(warnings) == 1 and 'Parameter.Type' in warnings[0], warnings
 
 
 BAD_STARTS = {

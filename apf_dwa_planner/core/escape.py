@@ -190,7 +190,8 @@ def blocked_by(arcs: Sequence[Arc], angle: float) -> Optional[Arc]:
 
     """
     for arc in arcs:
-        if abs(wrap_angle(angle - arc[0])) < arc[1] + ARC_SLACK:
+        offset = (angle - arc[0] + math.pi) % TWO_PI - math.pi       # wrap_angle, inlined
+        if abs(offset) < arc[1] + ARC_SLACK:
             return arc
     return None
 

@@ -207,16 +207,15 @@ def disc_probe_at(p: complex, discs: Iterable[Tuple[complex, float]], k_rep: flo
     """
     clearance = horizon
     force = 0j
+    rho_0 = 1.0 / inv_rho_0
     for centre, radius in discs:
         away = p - centre
         dist = abs(away)
         rho = dist - radius
         if rho < clearance:
             clearance = rho
-        if dist > 0.0:
-            magnitude = repulsive_magnitude(rho, k_rep, inv_rho_0)
-            if magnitude:
-                force += (magnitude / dist) * away
+        if rho < rho_0 and dist > 0.0:
+            force += (repulsive_magnitude(rho, k_rep, inv_rho_0) / dist) * away
     return clearance, force
 
 

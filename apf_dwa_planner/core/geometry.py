@@ -19,6 +19,9 @@ ComplexArray = npt.NDArray[np.complex128]
 BoolArray = npt.NDArray[np.bool_]
 PointLike = Union[Sequence[float], FloatArray]
 
+_TINY = 1e-150
+"""Segment length in m below which a frame's rotation is computed with scaling."""
+
 MAX_COORDINATE = 1e9
 """Largest coordinate or radius magnitude in m; beyond it distances could overflow."""
 
@@ -219,14 +222,21 @@ def rectangle_frames(start: ComplexArray, end: ComplexArray
     """
     mid = 0.5 * (start + end)                                   # eq. (7), point O
     delta = end - start
-    # Scale by the larger component first so that even a subnormal delta has a direction.
-    scale = np.maximum(np.abs(delta.real), np.abs(delta.imag))
-    nonzero = scale > 0.0
-    safe = np.where(nonzero, scale, 1.0)
-    ux, uy = delta.real / safe, delta.imag / safe
-    norm = np.where(nonzero, np.hypot(ux, uy), 1.0)
-    rotation = np.where(nonzero, (ux - 1j * uy) / norm, 1.0)
-    return mid, rotation, 0.5 * np.abs(delta)
+    length = np.abs(delta)
+    tiny = length < _TINY
+    with np.errstate(divide='ignore', invalid='ignore'):
+        rotation = np.conj(delta) / np.where(tiny, 1.0, length)
+    if tiny.any():
+        # Scale by the larger component first so that even a subnormal delta has a
+        # direction (the plain division overflows); a zero-length segment rotates by 1.
+        small = delta[tiny]
+        scale = np.maximum(np.abs(small.real), np.abs(small.imag))
+        nonzero = scale > 0.0
+        safe = np.where(nonzero, scale, 1.0)
+        ux, uy = small.real / safe, small.imag / safe
+        norm = np.where(nonzero, np.hypot(ux, uy), 1.0)
+        rotation[tiny] = np.where(nonzero, (ux - 1j * uy) / norm, 1.0)
+    return mid, rotation, 0.5 * length
 
 
 def fold_distance(local, half_length, half_width):

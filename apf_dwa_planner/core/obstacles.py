@@ -57,7 +57,7 @@ class DiscField:
         self.obstacles = obstacles
         self.reach = reach
         self.skin = skin
-        self._anchor = complex(math.inf, math.inf)
+        self.anchor = complex(math.inf, math.inf)
         self.near: List[Tuple[complex, float]] = []
         self._centres = obstacles[:, 0] + 1j * obstacles[:, 1]
 
@@ -73,9 +73,9 @@ class DiscField:
             Largest distance in m from ``q`` of the points about to be queried.
 
         """
-        if abs(q - self._anchor) + radius <= self.skin:
+        if abs(q - self.anchor) + radius <= self.skin:
             return
-        self._anchor = q
+        self.anchor = q
         if len(self.obstacles) == 0:
             return
         surface = np.abs(self._centres - q) - self.obstacles[:, 2]
@@ -127,6 +127,11 @@ class DiscField:
     def probe(self, p: complex, k_rep: float, inv_rho_0: float) -> Tuple[float, complex]:
         """Clearance of ``p`` and the repulsive force there (:func:`~forces.disc_probe_at`)."""
         return disc_probe_at(p, self.near, k_rep, inv_rho_0, self.reach)
+
+    @property
+    def listed(self) -> int:
+        """Return the number of obstacles in the neighbour list."""
+        return len(self.near)
 
     def repulsive_potential(self, q: complex, k_rep: float, inv_rho_0: float) -> float:
         """Classic repulsive potential at ``q`` (:func:`~forces.disc_repulsive_potential_at`)."""
@@ -192,26 +197,51 @@ class DiscField:
             the half-plane of directions towards that obstacle is blocked.
 
         """
-        arcs: List[Arc] = []
+        return self.blocked_arcs_pair(q, length, margin, length, margin)[0]
+
+    def blocked_arcs_pair(self, q: complex, length: float, margin: float,
+                          long_length: float, long_margin: float
+                          ) -> Tuple[List[Arc], List[Arc]]:
+        """
+        :meth:`blocked_arcs` for two steps at once (one pass over the obstacles).
+
+        Parameters
+        ----------
+        q : complex
+            Robot position in m.
+        length, margin : float
+            The step and its margin in m.
+        long_length, long_margin : float
+            A longer look-ahead and its (larger or equal) margin in m.
+
+        Returns
+        -------
+        (list of (float, float), list of (float, float))
+            The arcs of the step and of the look-ahead.
+
+        """
+        short: List[Arc] = []
+        long: List[Arc] = []
         for centre, radius in self.near:
             offset = centre - q
             dist = abs(offset)
-            inflated = radius + margin
-            if dist - inflated >= length:
+            if dist - radius - long_margin >= long_length:
                 continue
             phi = math.atan2(offset.imag, offset.real)
-            if dist <= inflated:
-                # On (or inside) the inflated circle: the steps that come closer are blocked.
-                arcs.append((phi, 0.5 * math.pi))
-                continue
-            if length * length >= dist * dist - inflated * inflated:
-                arcs.append((phi, math.asin(inflated / dist)))
-            else:
-                cosine = (dist * dist + length * length - inflated * inflated) \
-                    / (2.0 * dist * length)
-                if cosine < 1.0:
-                    arcs.append((phi, math.acos(cosine)))
-        return arcs
+            for out, step, inflated in ((short, length, radius + margin),
+                                        (long, long_length, radius + long_margin)):
+                if dist - inflated >= step:
+                    continue
+                if dist <= inflated:
+                    out.append((phi, 0.5 * math.pi))     # the half-plane towards it
+                elif step * step >= dist * dist - inflated * inflated:
+                    out.append((phi, math.asin(inflated / dist)))
+                else:
+                    cosine = (dist * dist + step * step - inflated * inflated) \
+                        / (2.0 * dist * step)
+                    if cosine < 1.0:
+                        out.append((phi, math.acos(cosine)))
+        return short, long
 
     # --- array queries ---------------------------------------------------------------------
 

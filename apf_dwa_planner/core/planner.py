@@ -10,6 +10,11 @@ traditional APF method"). A successful raw path is then shortened (Section IV).
 
 Choices where the paper is silent
 ---------------------------------
+APF step
+    ``step_size`` along the resultant force F(q). Where F at the end of that step turns by
+    more than 60 degrees from F(q) (``CHATTER``: the fixed step overshoots the floor of a
+    valley between obstacles and would zig-zag across it), the step goes along the bisector
+    of the two directions instead (Heun's correction; opposite directions keep F(q)).
 Local minimum
     Detected before an APF step is taken, for one of three reasons: ``'zero_force'`` (the
     resultant force is below ``1e-9``, Fig. 2), ``'blocked'`` (the step would end within
@@ -21,11 +26,17 @@ The escape rounds the obstacle (boundary following, of the Bug2 / DistBug family
     1. *Towards the goal.* From the local minimum the robot steps straight at the goal.
     2. *Hit.* Where that step would break the margin, the hit point H, the paper's score
        G = alpha * heading + beta * dist (eqs. 3-6) is evaluated on the escape circle and the
-       robot turns to the side of the goal line on which the best candidate lies.
+       robot turns to the side of the goal line on which the best candidate lies; a
+       candidate counts when its direction stays clear of the obstacles over ``dist_max``,
+       the score's own horizon. The score's side is kept unless following it in thought for
+       ``SIDE_LOOK_AHEAD`` steps shows no point with the goal in sight (over ``dist_max``)
+       while the other side does.
     3. *Follow.* The robot then follows the boundary of the obstacles inflated by
        ``safety_margin``, with the obstacle on the side it turned away from: every step goes
        to the first free candidate of the circle when the circle is scanned from the wall
-       towards open space.
+       towards open space, or to the first that stays clear (by ``BRIDGE_SLACK`` steps more)
+       over ``BRIDGE_STEPS`` steps if that turns at most ``BRIDGE_TURN`` further: the path
+       bridges the notches between touching obstacles instead of dipping into each.
     4. *Leave.* A point of the escape may end it when it is closer to the goal than H (in
        step 1: than the local minimum) and the step towards the goal is free. It does end it
        when, in addition, APF started there does not undo the progress: a look-ahead of
@@ -34,36 +45,45 @@ The escape rounds the obstacle (boundary following, of the Bug2 / DistBug family
        a quarter of its length. The look-ahead's steps become the path (APF resumes). Tried
        again only a step closer to the goal than the last try (in step 1 at doubling
        distances).
-    Every choice of a step is made among the circle's candidates, so every escape step is
-    ``step_size`` long and keeps the margin, as every APF step does.
+    Straight steps are ``step_size`` long towards the goal; follow steps go to candidates of
+    the circle; every escape step keeps the margin, as every APF step does.
 One escape per well
     APF resumes only where it cannot slide back into the well it left, so the next local
     minimum lies in another well, a step closer to the goal than the last hit point.
 Completeness
     The walk is complete in the way Bug2 is (a reachable goal is reached, an unreachable one
-    is reported), for a step small against the obstacles' gaps:
+    is reported), and every verdict of no path is checked on a grid:
 
     * *Loop.* When the boundary comes back to a point the escape has followed, in the same
       direction, it has been followed all round. If no point of it was closer to the goal
       than H with a free step towards the goal, the goal is unreachable (the goal, or the
-      start, is enclosed): ``NO_VALID_PATH`` at once.
+      start, is enclosed).
     * *World border.* When ``world_bounds`` cut the boundary, the robot turns back and
       follows the boundary the other way; meeting the border a second time without such a
-      point means a wall from border to border: ``NO_VALID_PATH``.
-    * *Fallback.* When such points exist but every look-ahead from them failed, or a local
+      point means a wall from border to border.
+    * *Check.* Either verdict is confirmed on the grid of
+      :mod:`~apf_dwa_planner.core.fallback` (``NO_VALID_PATH`` at once); where the grid
+      finds a way after all, the robot walks the grid's path (``Escape.fallback = 'grid'``).
+    * *Bug2.* When leave points exist but every look-ahead from them failed, or a local
       minimum lies no closer to the goal than an earlier hit point (APF went back), the rest
-      of the plan is plain Bug2: straight at the goal, round what is hit, leave at the first
-      point closer than the hit point with a free step towards the goal. Bug2 needs no
-      look-ahead and ends at the goal or in one of the failures above.
+      of the plan is plain Bug2 (``Escape.fallback = 'bug2'``): straight at the goal, round
+      what is hit, leave at the first point closer than the hit point with a free step
+      towards the goal. Bug2 needs no look-ahead and ends at the goal or in a verdict.
 Arrival
     When the goal is within ``goal_tolerance`` and the straight segment to it passes the
-    rectangle test, the goal itself is appended as the last point. When, within ``d_0`` of
-    the goal, an APF step would not bring the robot closer to it (a nearby obstacle's
-    repulsion displaces the field's minimum from the goal) and the segment to the goal is
-    clear, the robot walks straight onto the goal: no overshoot past it.
+    rectangle test, the goal itself is appended as the last point. Within ``d_0`` of a goal
+    that the robot can reach in a straight line, it walks straight onto it when an APF step
+    would not bring it closer (a nearby obstacle's repulsion displaces the field's minimum
+    from the goal): no overshoot past the goal. For the improved method a local minimum
+    within ``d_0`` of a goal in straight sight is part of the arrival too, not an escape.
+Ties
+    A new point keeps the margin by ``1e-9`` m (:data:`~geometry.TIE`) more, and a step whose
+    clearance is within that of the margin is decided by the array test of the path's
+    contract (:func:`~geometry.segments_clear`): the single-point and array arithmetic may
+    round a tangency differently.
 Termination
     The walk ends on reaching the goal (success), after ``max_iterations`` committed steps
-    (``NO_VALID_PATH``), in one of the failures above, or after ``timeout`` seconds
+    (``NO_VALID_PATH``), in one of the verdicts above, or after ``timeout`` seconds
     (``TIMEOUT``). ``timeout`` bounds the whole call, shortening included. Nothing but a
     path that ends exactly on the goal is a success.
 Occupancy
@@ -123,6 +143,9 @@ BRIDGE_STEPS = 6
 
 BRIDGE_TURN = math.radians(60.0)
 """Largest extra turn away from the wall that the look-ahead of the follower may add."""
+
+SIDE_LOOK_AHEAD = 80
+"""Follow steps of the turning side's look-ahead (8 m with Table I's step)."""
 
 BRIDGE_SLACK = 0.2
 """Extra clearance, in steps, that the follower's look-ahead keeps beyond the margin."""
@@ -348,38 +371,50 @@ class _Walk:
         goal, step, margin = self.goal, self.step, self.margin
         field, k_att, d_0 = self.field, self.k_att, self.d_0
         k_rep, inv_rho_0 = self.k_rep, self.inv_rho_0
+        bounds, skin, tolerance = self.bounds, field.skin, self.tolerance
         points: List[complex] = []
         recent = self.path[-self.window:]
         window, half = self.window, self.half_step
         field.update(q, step)
-        repulsion = field.repulsion(q, k_rep, inv_rho_0)
+        force = (attractive_force_at(q - goal, k_att, d_0)
+                 + field.repulsion(q, k_rep, inv_rho_0))
         for n in range(limit):
-            offset = q - goal
-            dist = abs(offset)
-            if dist <= self.tolerance and self.segment_clear(q, goal):
+            dist = abs(q - goal)
+            if dist <= tolerance and self.segment_clear(q, goal):
                 points.append(goal)
                 return points, 'arrived'
-            force = attractive_force_at(offset, k_att, d_0) + repulsion
             size = abs(force)
             if size < ZERO_FORCE:
-                return points, 'zero_force'
+                return self._stopped(points, q, dist, 'zero_force')
             direction = force / size
             new = q + step * direction
-            field.update(q, step)
-            clearance, new_repulsion = field.probe(new, k_rep, inv_rho_0)
-            ahead = attractive_force_at(new - goal, k_att, d_0) + new_repulsion
+            if abs(q - field.anchor) + step > skin:
+                field.update(q, step)
+            clearance, repulsion = field.probe(new, k_rep, inv_rho_0)
+            ahead = attractive_force_at(new - goal, k_att, d_0) + repulsion
             if (ahead * direction.conjugate()).real < CHATTER * abs(ahead):
                 # The step overshoots the floor of a valley: take the bisector of the
                 # directions at both ends (Heun's correction of the fixed step).
                 bisector = direction + ahead / abs(ahead)
                 if abs(bisector) > ZERO_FORCE:
                     new = q + bisector * (step / abs(bisector))
-                    clearance, new_repulsion = field.probe(new, k_rep, inv_rho_0)
-            if (not self.inside(new) or clearance < margin + TIE
-                    or not field.step_clear(q, new, margin, clearance)):
-                return points, 'blocked'
-            if self._oscillates(recent, new, window, half):
-                return points, 'oscillation'
+                    clearance, repulsion = field.probe(new, k_rep, inv_rho_0)
+                    ahead = attractive_force_at(new - goal, k_att, d_0) + repulsion
+            if bounds is not None and not (bounds[0] <= new.real <= bounds[2]
+                                           and bounds[1] <= new.imag <= bounds[3]):
+                return self._stopped(points, q, dist, 'blocked')
+            if clearance < margin + step and (clearance < margin + TIE or not field.step_clear(
+                    q, new, margin, clearance)):
+                return self._stopped(points, q, dist, 'blocked')
+            # Oscillation: back within step_size / 2 of one of the last points. Consecutive
+            # points are at most a step apart, so a point at distance d is followed by
+            # (d - half) / step points that are all at least half away: skip them.
+            i, end = max(0, len(recent) - window), len(recent)
+            while i < end:
+                d = abs(recent[i] - new)
+                if d < half:
+                    return self._stopped(points, q, dist, 'oscillation')
+                i += 1 if d < half + step else int((d - half) / step)
             if dist <= d_0 and abs(new - goal) >= dist:
                 # Final approach: the field would not bring the robot closer to a goal it
                 # can reach in a straight line.
@@ -389,30 +424,27 @@ class _Walk:
                     return points, 'arrived'
             points.append(new)
             recent.append(new)
-            q, repulsion = new, new_repulsion
+            q, force = new, ahead
             if n & 63 == 63:
                 self.check_time()
                 del recent[:-window]
         return points, 'limit'
 
-    def _oscillates(self, recent: List[complex], new: complex, window: int,
-                    half: float) -> bool:
+    def _stopped(self, points: List[complex], q: complex, dist: float, reason: str
+                 ) -> Tuple[List[complex], str]:
         """
-        Whether ``new`` comes back within ``step_size / 2`` of one of the last points.
+        End an APF run at a local minimum, or walk onto a goal in sight close by.
 
-        Consecutive path points are at most ``step_size`` apart, so a point at distance
-        ``d`` from ``new`` is followed by ``(d - half) / step_size`` points that are all at
-        least ``half`` away: the scan skips them.
+        A local minimum within ``d_0`` of a goal that the robot can reach in a straight line
+        is not an escape for the improved method: it walks straight onto the goal (part of
+        the arrival). The classic method stops there.
         """
-        step = self.step
-        i = max(0, len(recent) - window)
-        end = len(recent)
-        while i < end:
-            d = abs(recent[i] - new)
-            if d < half:
-                return True
-            i += max(1, int((d - half) / step))
-        return False
+        if self.improved and dist <= self.d_0:
+            run = self.straight_run(q, self.goal)
+            if run is not None:
+                points.extend(run)
+                return points, 'arrived'
+        return points, reason
 
     # --- the escape ------------------------------------------------------------------------
 
@@ -636,6 +668,8 @@ class _Walk:
         h = self.path[hit]
         reference = abs(goal - h)
         turn = self._turning_side(h, *self.arcs(h))
+        if not self._way_round(h, turn, reference) and self._way_round(h, -turn, reference):
+            turn = -turn                        # the score's side shows no way round
         if record['side'] == 0:
             record['side'] = turn
         heading: Optional[complex] = None       # direction of the last follow step
@@ -645,12 +679,17 @@ class _Walk:
         armed = True                            # the border may turn the robot back
         visited: Dict[Tuple[int, int], List[Tuple[complex, complex]]] = {}
         cell = step
+        field, margin = self.field, self.margin
+        look, look_margin = BRIDGE_STEPS * step, margin + BRIDGE_SLACK * step
         while True:
             self.check_time()
             if self.try_arrive():
                 return None
             q = self.q
-            obstacle_arcs, wall_arcs = self.arcs(q)
+            field.update(q, look)
+            obstacle_arcs, long_arcs = field.blocked_arcs_pair(q, step, margin, look,
+                                                               look_margin)
+            wall_arcs = border_arcs(q, step, self.bounds)
             # Step 4: a point closer than H with a free step towards the goal may end it.
             if self._leave_point(q, obstacle_arcs + wall_arcs, reference):
                 saw_leave_point = True
@@ -663,7 +702,7 @@ class _Walk:
                     if found is not None:
                         return found
             # Step 3: the next step along the boundary.
-            k, cut = self._follow_step(q, heading, turn, obstacle_arcs, wall_arcs)
+            k, cut = self._follow_step(q, heading, turn, obstacle_arcs, wall_arcs, long_arcs)
             if k is None:
                 raise _Failure(PlanStatus.NO_VALID_PATH,
                                f'no path: every step from {_xy(q)} breaks safety_margin = '
@@ -703,6 +742,35 @@ class _Walk:
             self.append(new)
             heading = motion
 
+    def _way_round(self, h: complex, turn: int, reference: float) -> bool:
+        """
+        Whether following the boundary from ``h`` by ``turn`` soon shows the goal.
+
+        The robot follows the boundary in thought, without committing, in strides of two
+        steps (hugging, without the look-ahead of :meth:`_bridge`) over up to
+        :data:`SIDE_LOOK_AHEAD` steps, stopping where the world border cuts it, and looks
+        for a point closer to the goal than ``reference`` from which the straight line to
+        the goal is free over ``dist_max`` (or to the goal).
+        """
+        q, heading = h, None
+        goal, stride = self.goal, 2.0 * self.step
+        field, margin, bounds = self.field, self.margin, self.bounds
+        for n in range(SIDE_LOOK_AHEAD // 2):
+            field.update(q, stride)
+            obstacle_arcs = field.blocked_arcs(q, stride, margin)
+            wall_arcs = border_arcs(q, stride, bounds)
+            if n and self._leave_point(q, obstacle_arcs + wall_arcs, reference):
+                to_goal = goal - q
+                length = min(abs(to_goal), self.config.dist_max)
+                if self.segment_clear(q, q + to_goal * (length / abs(to_goal))):
+                    return True
+            k, cut = self._follow_step(q, heading, turn, obstacle_arcs, wall_arcs)
+            if k is None or (cut and heading is not None):
+                return False
+            new = q + stride * self.directions[k]
+            heading, q = new - q, new
+        return False
+
     def _leave_point(self, q: complex, arcs: List[Arc], reference: float) -> bool:
         """Whether ``q`` is closer to the goal than ``reference`` with a free step to it."""
         to_goal = self.goal - q
@@ -711,17 +779,17 @@ class _Walk:
         return blocked_by(arcs, math.atan2(to_goal.imag, to_goal.real)) is None
 
     def _follow_step(self, q: complex, heading: Optional[complex], turn: int,
-                     obstacle_arcs: List[Arc], wall_arcs: List[Arc]
-                     ) -> Tuple[Optional[int], bool]:
+                     obstacle_arcs: List[Arc], wall_arcs: List[Arc],
+                     long_arcs: Optional[List[Arc]] = None) -> Tuple[Optional[int], bool]:
         """
         Return the next boundary-following candidate, and whether the border cut it.
 
         The scan starts from the wall: at the hit point from the goal direction (blocked
         there), later from the side of the last step's direction where the wall is (turned
         further back when that side is free, or towards the nearest obstacle), and turns
-        towards open space (:func:`~apf_dwa_planner.core.escape.first_free`); the look-ahead of
-        :meth:`_bridge` may turn it a little further. ``cut`` says that the world border, not
-        an obstacle, decided the hugging candidate.
+        towards open space (:func:`~apf_dwa_planner.core.escape.first_free`); given the arcs
+        of the look-ahead, :meth:`_bridge` may turn it a little further. ``cut`` says that the
+        world border, not an obstacle, decided the hugging candidate.
         """
         arcs = obstacle_arcs + wall_arcs
         if heading is None:
@@ -739,10 +807,11 @@ class _Walk:
         if k is None:
             return None, False
         cut = bool(wall_arcs) and self._scan(q, obstacle_arcs, start, turn) != k
-        return self._bridge(q, k, start, turn, wall_arcs), cut
+        if long_arcs is not None:
+            k = self._bridge(k, start, turn, long_arcs + wall_arcs)
+        return k, cut
 
-    def _bridge(self, q: complex, k: int, start: float, turn: int,
-                wall_arcs: List[Arc]) -> int:
+    def _bridge(self, k: int, start: float, turn: int, long_arcs: List[Arc]) -> int:
         """
         Prefer a direction free for ``BRIDGE_STEPS`` steps to the hugging candidate ``k``.
 
@@ -751,9 +820,6 @@ class _Walk:
         touching obstacles and rounds corners early. It is taken when it turns at most
         ``BRIDGE_TURN`` further from the wall than ``k`` (a narrow passage keeps ``k``).
         """
-        length = BRIDGE_STEPS * self.step
-        long_arcs = self.field.blocked_arcs(q, length, self.margin + BRIDGE_SLACK * self.step)
-        long_arcs += wall_arcs
         k_long = first_free(long_arcs, start, turn, self.num_candidates)
         if k_long is None or k_long == k:
             return k

@@ -47,6 +47,7 @@ import numpy as np
 
 _FIRST_CHUNK = 32
 _FAN_CHUNK = 128
+_SMALL_FAN = 4096
 _LARGEST_CHUNK = 256
 TIE_TOLERANCE = 1e-12
 """Relative length difference below which two subsequences count as equally short."""
@@ -85,13 +86,15 @@ class _Discs:
         """
         Which shortcuts ``anchor -> targets[k]`` pass the rectangle test.
 
-        The targets are taken in chunks of consecutive points (neighbours along a path lie
+        A large fan is taken in chunks of consecutive points (neighbours along a path lie
         close together), and each chunk is tested against the obstacles that can touch the
-        bounding box of its segments only.
+        bounding box of its segments only; a small one is tested at once.
         """
         out = np.ones(len(targets), dtype=bool)
         if len(self.radii) == 0 or len(targets) == 0:
             return out
+        if len(targets) * len(self.radii) <= _SMALL_FAN:
+            return fan_clear(anchor, targets, self.centres, self.radii, self.margin)
         reach = self.radii + self.margin
         for start in range(0, len(targets), _FAN_CHUNK):
             chunk = targets[start:start + _FAN_CHUNK]
@@ -120,7 +123,7 @@ class _Discs:
         self.listed = list(zip(self.centres[near].tolist(), self.radii[near].tolist()))
 
     def local(self, points: List[complex]) -> List:
-        """The listed obstacles that can touch the bounding box of ``points``."""
+        """Return the listed obstacles that can touch the bounding box of ``points``."""
         margin = self.margin
         low_x = min(p.real for p in points) - margin
         high_x = max(p.real for p in points) + margin
