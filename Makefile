@@ -1,7 +1,8 @@
 # apf_dwa_planner: the two commands of the README are `make demo` and `make test`.
 #
 #   make demo    set up .venv if needed, run the ROS demo (pictures in out/demo)
-#   make test    set up .venv if needed, run every test (core, node, linters, colcon layout)
+#   make test    set up .venv if needed, run every test (core, node, linters, types, colcon)
+#   make test-quick  the ROS-free tests only: core and tools, with the doctests (under a minute)
 #   make bench   set up .venv if needed, run the benchmarks (figures in out/bench)
 #   make bench-compare  the headline figures of issue 8 before the core rewrite (0bb6da3, or
 #                BASE=<git revision>) and now, side by side (out/bench/compare.txt)
@@ -32,7 +33,11 @@ demo: venv
 	MPLBACKEND=Agg $(VENV_PYTHON) -m apf_dwa_planner.demo
 
 test: venv
-	$(VENV_PYTHON) -m pytest test -q
+	$(VENV_PYTHON) -m pytest test apf_dwa_planner --doctest-modules -q
+
+test-quick: venv
+	$(VENV_PYTHON) -m pytest test/core test/tools apf_dwa_planner/core --doctest-modules -q \
+	  -m "not process"
 
 bench: venv
 	MPLBACKEND=Agg $(VENV_PYTHON) bench/run_all.py

@@ -31,6 +31,7 @@
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-hypothesis</test_depend>
+  <test_depend>python3-mypy</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
   <!-- test_layout.py builds the package with colcon. -->
   <test_depend>python3-colcon-common-extensions</test_depend>

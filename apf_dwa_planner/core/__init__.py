@@ -19,10 +19,11 @@ from apf_dwa_planner.core.config import SHORTENING_MODES
 from apf_dwa_planner.core.planner import METHODS
 from apf_dwa_planner.core.planner import plan
 from apf_dwa_planner.core.result import Escape
+from apf_dwa_planner.core.result import MinimumReason
 from apf_dwa_planner.core.result import PlanResult
 from apf_dwa_planner.core.result import PlanStatus
 
 __all__ = [
-    'CORE_PARAMETERS', 'Escape', 'METHODS', 'ParameterSpec', 'PlanResult', 'PlanStatus',
-    'PlannerConfig', 'SHORTENING_MODES', 'plan',
+    'CORE_PARAMETERS', 'Escape', 'METHODS', 'MinimumReason', 'ParameterSpec', 'PlanResult',
+    'PlanStatus', 'PlannerConfig', 'SHORTENING_MODES', 'plan',
 ]

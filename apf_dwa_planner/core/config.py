@@ -12,9 +12,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
 import math
-from typing import Any, Optional, Tuple
+from typing import Any, Literal, Optional, Tuple
 
-SHORTENING_MODES: Tuple[str, ...] = ('paper', 'farthest', 'optimal', 'taut')
+ShorteningMode = Literal['paper', 'farthest', 'optimal', 'taut']
+"""A path shortening mode (see :mod:`~apf_dwa_planner.core.shortening`)."""
+
+SHORTENING_MODES: Tuple[ShorteningMode, ...] = ('paper', 'farthest', 'optimal', 'taut')
+
+ParameterKind = Literal['double', 'integer', 'string', 'bool', 'double_array']
+"""The type of a parameter, as ROS 2 names it."""
 
 
 @dataclass(frozen=True)
@@ -44,7 +50,7 @@ class ParameterSpec:
     """
 
     name: str
-    kind: str
+    kind: ParameterKind
     default: Any
     description: str
     unit: str = ''
@@ -102,7 +108,7 @@ class ParameterSpec:
         return None
 
 
-def _param(default: Any, kind: str, description: str, unit: str = '',
+def _param(default: Any, kind: ParameterKind, description: str, unit: str = '',
            minimum: Optional[float] = None, maximum: Optional[float] = None,
            choices: Tuple[str, ...] = ()) -> Any:
     """Declare a :class:`PlannerConfig` field together with its schema row."""

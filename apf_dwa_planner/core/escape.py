@@ -127,7 +127,8 @@ def fuzzy_beta(heading: FloatArray) -> FloatArray:
         beta values.
 
     """
-    return 1.0 + (heading > 45.0) + (heading > 90.0) + (heading > 135.0)
+    return np.asarray(1.0 + (heading > 45.0) + (heading > 90.0) + (heading > 135.0),
+                      dtype=np.float64)
 
 
 def evaluate_candidates(heading: FloatArray, dist: FloatArray, feasible: BoolArray,

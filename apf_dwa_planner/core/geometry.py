@@ -9,7 +9,7 @@ Section IV, eqs. (7)-(14).
 from __future__ import annotations
 
 import math
-from typing import Any, Sequence, Tuple, Union
+from typing import Any, cast, Iterable, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -225,7 +225,7 @@ def rectangle_frames(start: ComplexArray, end: ComplexArray
     length = np.abs(delta)
     tiny = length < _TINY
     with np.errstate(divide='ignore', invalid='ignore'):
-        rotation = np.conj(delta) / np.where(tiny, 1.0, length)
+        rotation = cast(ComplexArray, np.conj(delta) / np.where(tiny, 1.0, length))
     if tiny.any():
         # Scale by the larger component first so that even a subnormal delta has a
         # direction (the plain division overflows); a zero-length segment rotates by 1.
@@ -239,7 +239,7 @@ def rectangle_frames(start: ComplexArray, end: ComplexArray
     return mid, rotation, 0.5 * length
 
 
-def fold_distance(local, half_length, half_width):
+def fold_distance(local: Any, half_length: Any, half_width: float) -> Any:
     """
     Distance d of eqs. (10)-(14) from a point given in a rectangle's frame to the rectangle.
 
@@ -354,14 +354,15 @@ def fan_clear(anchor: complex, targets: ComplexArray, centres: ComplexArray,
     # The frames of segments_clear, computed the same way: the two tests agree bit for bit.
     mid, rotation, half_length = rectangle_frames(np.full(len(targets), anchor), targets)
     d = rectangle_distance_in_frames(centres, mid, rotation, half_length, half_width)
-    return (d >= radii[None, :]).all(axis=1)
+    return cast(BoolArray, (d >= radii[None, :]).all(axis=1))
 
 
 TIE = 1e-9
 """Distance in m within which a single-segment test defers to :func:`segments_clear`."""
 
 
-def segment_gap(a: complex, b: complex, discs, half_width: float) -> float:
+def segment_gap(a: complex, b: complex, discs: Iterable[Tuple[complex, float]],
+                half_width: float) -> float:
     """
     Smallest ``d - r`` of the rectangle test of one segment over circles (m).
 
@@ -444,7 +445,7 @@ def in_bounds(points: FloatArray, bounds: Tuple[float, float, float, float] | No
             & (points[:, 1] >= ymin) & (points[:, 1] <= ymax))
 
 
-def format_point(point: Sequence[float]) -> str:
+def format_point(point: Union[Sequence[float], FloatArray]) -> str:
     """Format a point as ``(x, y)`` with millimetre precision for messages."""
     x, y = float(point[0]), float(point[1])
     return f'({x:.3f}, {y:.3f})' if math.isfinite(x + y) else f'({x}, {y})'

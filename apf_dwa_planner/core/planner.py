@@ -14,7 +14,9 @@ APF step
     ``step_size`` along the resultant force F(q). Where F at the end of that step turns by
     more than 60 degrees from F(q) (``CHATTER``: the fixed step overshoots the floor of a
     valley between obstacles and would zig-zag across it), the step goes along the bisector
-    of the two directions instead (Heun's correction; opposite directions keep F(q)).
+    of the two directions instead (Heun's correction; opposite directions keep F(q)). A step
+    that would leave ``world_bounds`` slides along the border it meets (its outward
+    component dropped, the rest ``step_size`` long); one that points straight out is blocked.
 Local minimum
     Detected before an APF step is taken, for one of three reasons: ``'zero_force'`` (the
     resultant force is below ``1e-9``, Fig. 2), ``'blocked'`` (the step would end within
@@ -95,7 +97,7 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Callable, Dict, List, Literal, Optional, Sequence, Tuple, Union
 
 from apf_dwa_planner.core.config import PlannerConfig
 from apf_dwa_planner.core.escape import Arc
@@ -112,6 +114,7 @@ from apf_dwa_planner.core.fallback import wavefront
 from apf_dwa_planner.core.forces import attractive_force_at
 from apf_dwa_planner.core.geometry import as_obstacles
 from apf_dwa_planner.core.geometry import as_point
+from apf_dwa_planner.core.geometry import ComplexArray
 from apf_dwa_planner.core.geometry import FloatArray
 from apf_dwa_planner.core.geometry import format_point
 from apf_dwa_planner.core.geometry import in_bounds
@@ -119,14 +122,21 @@ from apf_dwa_planner.core.geometry import path_length
 from apf_dwa_planner.core.geometry import TIE
 from apf_dwa_planner.core.obstacles import DiscField
 from apf_dwa_planner.core.result import Escape
+from apf_dwa_planner.core.result import Fallback
+from apf_dwa_planner.core.result import MinimumReason
 from apf_dwa_planner.core.result import PlanResult
 from apf_dwa_planner.core.result import PlanStatus
+from apf_dwa_planner.core.result import Side
 from apf_dwa_planner.core.shortening import DeadlineExceeded
 from apf_dwa_planner.core.shortening import shortcut_indices
 from apf_dwa_planner.core.shortening import shorten_path
 import numpy as np
+from numpy.typing import ArrayLike
 
-METHODS: Tuple[str, ...] = ('improved', 'classic')
+Method = Literal['improved', 'classic']
+"""A planning method."""
+
+METHODS: Tuple[Method, ...] = ('improved', 'classic')
 """Planning methods accepted by :func:`plan`."""
 
 ZERO_FORCE = 1e-9
@@ -402,7 +412,12 @@ class _Walk:
                     ahead = attractive_force_at(new - goal, k_att, d_0) + repulsion
             if bounds is not None and not (bounds[0] <= new.real <= bounds[2]
                                            and bounds[1] <= new.imag <= bounds[3]):
-                return self._stopped(points, q, dist, 'blocked')
+                slid = self._slide(q, new)
+                if slid is None:
+                    return self._stopped(points, q, dist, 'blocked')
+                new = slid
+                clearance, repulsion = field.probe(new, k_rep, inv_rho_0)
+                ahead = attractive_force_at(new - goal, k_att, d_0) + repulsion
             if clearance < margin + step and (clearance < margin + TIE or not field.step_clear(
                     q, new, margin, clearance)):
                 return self._stopped(points, q, dist, 'blocked')
@@ -429,6 +444,28 @@ class _Walk:
                 self.check_time()
                 del recent[:-window]
         return points, 'limit'
+
+    def _slide(self, q: complex, new: complex) -> Optional[complex]:
+        """
+        Slide a step that would leave the world along the border it meets.
+
+        The step's components that point out of ``world_bounds`` are dropped and the rest
+        is rescaled to ``step_size``; ``None`` when nothing is left (the step points straight
+        out) or the slid step still leaves the world.
+        """
+        assert self.bounds is not None
+        xmin, ymin, xmax, ymax = self.bounds
+        move = new - q
+        dx, dy = move.real, move.imag
+        if (new.real > xmax and dx > 0.0) or (new.real < xmin and dx < 0.0):
+            dx = 0.0
+        if (new.imag > ymax and dy > 0.0) or (new.imag < ymin and dy < 0.0):
+            dy = 0.0
+        size = math.hypot(dx, dy)
+        if size < ZERO_FORCE * self.step:
+            return None
+        slid = q + complex(dx, dy) * (self.step / size)
+        return slid if self.inside(slid) else None
 
     def _stopped(self, points: List[complex], q: complex, dist: float, reason: str
                  ) -> Tuple[List[complex], str]:
@@ -523,9 +560,10 @@ class _Walk:
     def _record(self, record: Dict, escaped: bool) -> None:
         point = record['point']
         end = record.get('end', len(self.path) - 1)
-        side = {1: 'left', -1: 'right'}.get(record['side'], '')
-        fallback = record['fallback'] or ('bug2' if self.bug else '')
-        self.escapes.append(Escape(point=(point.real, point.imag), reason=record['reason'],
+        side: Side = 'left' if record['side'] == 1 else 'right' if record['side'] == -1 else ''
+        fallback: Fallback = record['fallback'] or ('bug2' if self.bug else '')
+        self.escapes.append(Escape(point=(point.real, point.imag),
+                                   reason=MinimumReason(record['reason']),
                                    start_index=record['start'], end_index=end,
                                    escaped=escaped, side=side, hit_index=record['hit'],
                                    fallback=fallback))
@@ -560,13 +598,13 @@ class _Walk:
             hit = len(self.path) - 1
             if record['hit'] < 0:
                 record['hit'] = hit
-            found = self._follow(record, hit)
-            if found is None:
+            followed = self._follow(record, hit)
+            if followed is None:
                 return None                     # arrived
-            if found is not True:
+            if not isinstance(followed, bool):
                 record['end'] = len(self.path) - 1
                 self.progress = min(self.progress, abs(goal - self.path[hit]))
-                return found
+                return followed
             # Bug2 leave: straight at the goal again from here.
             reference = abs(goal - self.q)
 
@@ -624,7 +662,8 @@ class _Walk:
             ys += [extent[1], extent[3]]
         return min(xs) - pad, min(ys) - pad, max(xs) + pad, max(ys) + pad
 
-    def _entry_cells(self, grid: Grid, p: complex, clear) -> List[Tuple[int, int]]:
+    def _entry_cells(self, grid: Grid, p: complex, clear: Callable[[complex], bool]
+                     ) -> List[Tuple[int, int]]:
         """Conservative cells near ``p`` joined to it by a clear segment."""
         row, col = grid.index(p)
         cells = []
@@ -644,8 +683,8 @@ class _Walk:
         world): the score then sees which way the obstacle ends sooner. Where no direction
         is free that far, the step's own feasibility is used.
         """
-        offsets = self.step * np.array(self.directions)
-        candidates = q + offsets
+        offsets: ComplexArray = self.step * np.array(self.directions, dtype=np.complex128)
+        candidates: ComplexArray = q + offsets
         horizon = self.config.dist_max
         far = (self.field.blocked_arcs(q, horizon, self.margin)
                + border_arcs(q, self.step, self.bounds))
@@ -657,7 +696,7 @@ class _Walk:
                                self.config.dist_max, self.goal - q)
         return turn
 
-    def _follow(self, record: Dict, hit: int):
+    def _follow(self, record: Dict, hit: int) -> Union[None, bool, Tuple[List[complex], str]]:
         """
         Follow the boundary from the hit point until a leave (steps 2-4).
 
@@ -798,11 +837,13 @@ class _Walk:
         else:
             start = math.atan2(heading.imag, heading.real) - turn * _HALF_PI
             if blocked_by(arcs, start) is None:
-                start = first_blocked(arcs, start, -turn, _HALF_PI)
-                if start is None:
+                behind = first_blocked(arcs, start, -turn, _HALF_PI)
+                if behind is not None:
+                    start = behind
+                else:
                     _, towards = self.field.nearest(q)
-                    start = (math.atan2(towards.imag, towards.real) if towards
-                             else math.atan2(heading.imag, heading.real) - turn * _HALF_PI)
+                    if towards:
+                        start = math.atan2(towards.imag, towards.real)
         k = self._scan(q, arcs, start, turn)
         if k is None:
             return None, False
@@ -842,8 +883,8 @@ class _Walk:
         return False
 
 
-def plan(start, goal, obstacles=(), config: Optional[PlannerConfig] = None,
-         method: str = 'improved') -> PlanResult:
+def plan(start: ArrayLike, goal: ArrayLike, obstacles: ArrayLike = (),
+         config: Optional[PlannerConfig] = None, method: str = 'improved') -> PlanResult:
     """
     Plan a collision-free path with classic or improved APF, then shorten it.
 

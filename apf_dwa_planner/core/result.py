@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import enum
-from typing import Tuple
+from typing import Literal, Tuple
 
 import numpy as np
 import numpy.typing as npt
@@ -27,6 +27,24 @@ class PlanStatus(str, enum.Enum):
         return self.value
 
 
+class MinimumReason(str, enum.Enum):
+    """Why the walk stopped at a local minimum (see :mod:`~apf_dwa_planner.core.planner`)."""
+
+    ZERO_FORCE = 'zero_force'
+    BLOCKED = 'blocked'
+    OSCILLATION = 'oscillation'
+
+    def __str__(self) -> str:
+        return self.value
+
+
+Side = Literal['left', 'right', '']
+"""The way an escape turned at the obstacle (empty: it met nothing)."""
+
+Fallback = Literal['', 'bug2', 'grid']
+"""The fallback a plan was in (empty: none)."""
+
+
 @dataclass(frozen=True)
 class Escape:
     """
@@ -36,8 +54,8 @@ class Escape:
     ----------
     point : tuple of float
         Position (x, y) in m where the local minimum was detected.
-    reason : str
-        ``'zero_force'``, ``'oscillation'`` or ``'blocked'`` (see :func:`plan`).
+    reason : MinimumReason
+        ``'zero_force'``, ``'oscillation'`` or ``'blocked'`` (a str enum).
     start_index : int
         Index into ``raw_path`` of ``point``.
     end_index : int
@@ -57,13 +75,16 @@ class Escape:
     """
 
     point: Tuple[float, float]
-    reason: str
+    reason: MinimumReason
     start_index: int
     end_index: int
     escaped: bool
-    side: str = ''
+    side: Side = ''
     hit_index: int = -1
-    fallback: str = ''
+    fallback: Fallback = ''
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, 'reason', MinimumReason(self.reason))
 
     @property
     def steps(self) -> int:

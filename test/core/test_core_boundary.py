@@ -19,6 +19,7 @@ from apf_dwa_planner.core.scenes import random_scene
 from apf_dwa_planner.core.scenes import u_trap_scene
 import numpy as np
 import pytest
+from test_core_forces import expected_step
 
 WORLD = (0.0, 0.0, 10.0, 10.0)
 
@@ -314,3 +315,27 @@ def test_final_approach_is_straight():
     towards = goal - raw[-4:-1]
     np.testing.assert_allclose(moves / np.hypot(*moves.T)[:, None],
                                towards / np.hypot(*towards.T)[:, None], atol=1e-9)
+
+
+def test_apf_slides_along_the_world_border():
+    """
+    An APF step that would leave the world slides along the border instead of stopping.
+
+    Obstacles below a start close under the top border push the robot up: the steps that
+    would cross y = 10 keep their x component only (exactly horizontal), classic APF meets
+    no local minimum there, and the path stays inside.
+    """
+    obstacles = np.array([(x, 8.9, 0.5) for x in (1.0, 2.0, 3.0)])
+    start, goal = (2.5, 9.95), (8.0, 9.8)
+    config = PlannerConfig(world_bounds=WORLD)
+    result = plan(start, goal, obstacles, config, method='classic')
+    assert result.success, result.message
+    raw = result.raw_path
+    assert np.all(raw[:, 1] <= 10.0)
+    moves = np.diff(raw, axis=0)
+    slid = [i for i in range(len(moves) - 1) if moves[i, 1] == 0.0 and moves[i, 0] > 0.0]
+    assert slid, 'no step slid along the border'
+    for i in slid:
+        expected, _ = expected_step(raw[i], np.asarray(goal), obstacles, config)
+        assert expected[1] > 10.0                      # the plain step would have left
+        assert math.hypot(*moves[i]) == pytest.approx(config.step_size, abs=1e-9)
