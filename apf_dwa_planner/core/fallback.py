@@ -23,7 +23,7 @@ is cut off. Its cell is half a step, coarsened to keep at most :data:`MAX_CELLS`
 from __future__ import annotations
 
 import math
-from typing import Callable, List, Optional, Tuple
+from typing import Callable, List, Optional, Tuple, Union
 
 from apf_dwa_planner.core.geometry import BoolArray
 from apf_dwa_planner.core.geometry import FloatArray
@@ -33,9 +33,11 @@ import numpy.typing as npt
 MAX_CELLS = 1_000_000
 """Largest number of grid cells; a larger world gets coarser cells."""
 
-ClearanceFn = Callable[[FloatArray, FloatArray, float], FloatArray]
+ClearanceFn = Callable[[FloatArray, FloatArray, float],
+                       Union[FloatArray, Tuple[FloatArray, FloatArray]]]
 """``f(xs, ys, cap)``: clearance in m at the grid points (xs along columns, ys along rows),
-shape (len(ys), len(xs)); values above ``cap`` may be reported as ``cap``."""
+shape (len(ys), len(xs)), values above ``cap`` possibly reported as ``cap``; or a pair of
+lower and upper bounds of it."""
 
 _NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
 
@@ -70,9 +72,10 @@ class Grid:
         self.ys = np.linspace(ymin, ymax, self.rows)
         self.cell = max(width / max(self.cols - 1, 1), height / max(self.rows - 1, 1), 1e-12)
         reach = self.cell * math.sqrt(0.5)
-        self.clearance = clearance(self.xs, self.ys, margin + 2.0 * reach)
-        self.optimistic: BoolArray = self.clearance >= margin - reach
-        self.conservative: BoolArray = self.clearance >= margin + reach
+        values = clearance(self.xs, self.ys, margin + 2.0 * reach)
+        lower, upper = values if isinstance(values, tuple) else (values, values)
+        self.optimistic: BoolArray = upper >= margin - reach
+        self.conservative: BoolArray = lower >= margin + reach
 
     def index(self, p: complex) -> Tuple[int, int]:
         """Row and column of the centre closest to ``p``."""
@@ -91,15 +94,22 @@ class Grid:
         return complex(self.xs[col], self.ys[row])
 
 
-def _dilate(mask: BoolArray) -> BoolArray:
-    """Cells 8-connected to ``mask`` (including it)."""
-    out = mask.copy()
-    out[1:, :] |= mask[:-1, :]
-    out[:-1, :] |= mask[1:, :]
-    grown = out.copy()
-    grown[:, 1:] |= out[:, :-1]
-    grown[:, :-1] |= out[:, 1:]
-    return grown
+def _steps(free: BoolArray) -> npt.NDArray[np.intp]:
+    """Flat-index offsets of the 8 neighbours in a grid framed by one blocked cell."""
+    cols = free.shape[1]
+    return np.array([dr * cols + dc for dr, dc in _NEIGHBOURS], dtype=np.intp)
+
+
+def _framed(free: BoolArray) -> BoolArray:
+    """``free`` with a frame of blocked cells, so that neighbour offsets never wrap."""
+    out = np.zeros((free.shape[0] + 2, free.shape[1] + 2), dtype=bool)
+    out[1:-1, 1:-1] = free
+    return out
+
+
+def _flat(cells: List[Tuple[int, int]], cols: int) -> npt.NDArray[np.intp]:
+    """Flat indices in the framed grid of (row, col) cells of the plain one."""
+    return np.array([(r + 1) * (cols + 2) + (c + 1) for r, c in cells], dtype=np.intp)
 
 
 def wavefront(free: BoolArray, sources: List[Tuple[int, int]],
@@ -107,6 +117,9 @@ def wavefront(free: BoolArray, sources: List[Tuple[int, int]],
               deadline: Optional[Callable[[], None]] = None) -> npt.NDArray[np.int32]:
     """
     Breadth-first distances (in 8-connected moves) from ``sources`` over ``free`` cells.
+
+    The search keeps its frontier as cell indices, so its work grows with the cells it
+    reaches, not with the grid.
 
     Parameters
     ----------
@@ -125,25 +138,74 @@ def wavefront(free: BoolArray, sources: List[Tuple[int, int]],
         Moves from the nearest source; -1 where not reached.
 
     """
-    dist = np.full(free.shape, -1, dtype=np.int32)
-    frontier = np.zeros(free.shape, dtype=bool)
-    for row, col in sources:
-        frontier[row, col] = True
+    rows, cols = free.shape
+    grid = _framed(free)
+    steps = _steps(grid)
+    dist = np.full(grid.size, -1, dtype=np.int32)
+    frontier = np.unique(_flat(sources, cols))
     dist[frontier] = 0
-    seen = frontier.copy()
+    goal = _flat(targets, cols) if targets else None
+    allowed = grid.reshape(-1)
     wave = 0
-    goal_rows = [t[0] for t in targets] if targets else []
-    goal_cols = [t[1] for t in targets] if targets else []
-    while frontier.any():
-        if goal_rows and seen[goal_rows, goal_cols].any():
+    while len(frontier):
+        if goal is not None and (dist[goal] >= 0).any():
             break
         wave += 1
         if deadline is not None and wave % 16 == 0:
             deadline()
-        frontier = _dilate(frontier) & free & ~seen
-        seen |= frontier
+        ahead = (frontier[:, None] + steps[None, :]).reshape(-1)
+        ahead = ahead[allowed[ahead] & (dist[ahead] < 0)]
+        frontier = np.unique(ahead)
         dist[frontier] = wave
-    return dist
+    return dist.reshape(rows + 2, cols + 2)[1:-1, 1:-1]
+
+
+def connected(free: BoolArray, a: Tuple[int, int], b: Tuple[int, int],
+              deadline: Optional[Callable[[], None]] = None) -> bool:
+    """
+    Whether cells ``a`` and ``b`` are joined by 8-connected ``free`` cells.
+
+    Both are flooded a wave at a time, each from its own side, until the floods meet or one
+    of them has nowhere left to go: a goal in a closed room is settled as soon as the room
+    is full, however large the rest of the map.
+
+    Parameters
+    ----------
+    free : ndarray of bool, shape (R, C)
+        Cells that may be entered.
+    a, b : (int, int)
+        The two cells (entered whether free or not).
+    deadline : callable, optional
+        Called every few waves; raises to stop the search.
+
+    Returns
+    -------
+    bool
+
+    """
+    rows, cols = free.shape
+    grid = _framed(free).reshape(-1)
+    steps = _steps(_framed(free))
+    side = np.zeros(grid.size, dtype=np.int8)             # 1: reached from a, 2: from b
+    fronts = [np.unique(_flat([a], cols)), np.unique(_flat([b], cols))]
+    side[fronts[0]] = 1
+    if side[fronts[1][0]] == 1:
+        return True
+    side[fronts[1]] = 2
+    wave = 0
+    while len(fronts[0]) and len(fronts[1]):
+        wave += 1
+        if deadline is not None and wave % 16 == 0:
+            deadline()
+        k = 0 if len(fronts[0]) <= len(fronts[1]) else 1   # grow the smaller flood
+        mine, other = k + 1, 2 - k
+        ahead = (fronts[k][:, None] + steps[None, :]).reshape(-1)
+        ahead = ahead[grid[ahead]]
+        if (side[ahead] == other).any():
+            return True
+        fronts[k] = np.unique(ahead[side[ahead] == 0])
+        side[fronts[k]] = mine
+    return False
 
 
 def cell_path(dist: npt.NDArray[np.int32], target: Tuple[int, int]) -> List[Tuple[int, int]]:

@@ -31,6 +31,61 @@ Arc = Tuple[float, float]
 """A blocked arc of directions: (centre angle, half-width), both in rad."""
 
 
+def disc_arcs_pair(q: complex, discs: List[Tuple[complex, float]], length: float,
+                   margin: float, long_length: float, long_margin: float
+                   ) -> Tuple[List[Arc], List[Arc]]:
+    """
+    Directions in which a step from ``q`` would break the margin, for two step lengths.
+
+    For a circle of inflated radius ``R = r + margin`` whose centre lies at distance
+    ``D > R`` in direction ``phi``, the steps that come closer than ``R`` to the centre are
+    those within ``asin(R / D)`` of ``phi`` when the step reaches the tangent point
+    (``length**2 >= D**2 - R**2``), and otherwise those whose end point lies inside the
+    circle: within ``acos((D**2 + length**2 - R**2) / (2 D length))``. The arcs are open: a
+    step exactly along an arc's edge touches the inflated circle. From a point within
+    ``margin`` of a surface the half-plane of directions towards that obstacle is blocked.
+
+    Parameters
+    ----------
+    q : complex
+        Robot position in m.
+    discs : list of (complex, float)
+        Centres and radii in m.
+    length, margin : float
+        The step and its margin in m.
+    long_length, long_margin : float
+        A second (longer, or equal) step and its (larger or equal) margin in m.
+
+    Returns
+    -------
+    (list of (float, float), list of (float, float))
+        (centre angle, half-width) in rad of the blocked arcs of each step.
+
+    """
+    short: List[Arc] = []
+    long: List[Arc] = []
+    for centre, radius in discs:
+        offset = centre - q
+        dist = abs(offset)
+        if dist - radius - long_margin >= long_length:
+            continue
+        phi = math.atan2(offset.imag, offset.real)
+        for out, step, inflated in ((short, length, radius + margin),
+                                    (long, long_length, radius + long_margin)):
+            if dist - inflated >= step:
+                continue
+            if dist <= inflated:
+                out.append((phi, 0.5 * math.pi))     # the half-plane towards it
+            elif step * step >= dist * dist - inflated * inflated:
+                out.append((phi, math.asin(inflated / dist)))
+            else:
+                cosine = (dist * dist + step * step - inflated * inflated) \
+                    / (2.0 * dist * step)
+                if cosine < 1.0:
+                    out.append((phi, math.acos(cosine)))
+    return short, long
+
+
 class DiscField:
     """
     Circular obstacles (x, y, r) with a neighbour list around the robot.
@@ -162,11 +217,21 @@ class DiscField:
             return False
         if clearance_b >= margin + abs(b - a):
             return True                  # every point of the segment is within |ab| of b
-        gap = segment_gap(a, b, self.near, margin)
+        return self.segment_clear_of(self.near, a, b, margin)
+
+    @staticmethod
+    def segment_clear_of(discs: List[Tuple[complex, float]], a: complex, b: complex,
+                         margin: float) -> bool:
+        """
+        Run the rectangle test (eqs. 7-14) of ``a -> b`` against ``discs``.
+
+        A tie within :data:`~geometry.TIE` of rounding is decided by the array test of the
+        path's contract (:func:`~geometry.segments_clear`), so that both always agree.
+        """
+        gap = segment_gap(a, b, discs, margin)
         if abs(gap) > TIE:
             return gap > 0.0
-        # A tie within rounding: the array test of the path's contract decides.
-        near = np.array([(c.real, c.imag, r) for c, r in self.near]).reshape(-1, 3)
+        near = np.array([(c.real, c.imag, r) for c, r in discs]).reshape(-1, 3)
         return bool(segments_clear(np.array([a.real, a.imag]), np.array([b.real, b.imag]),
                                    near, margin)[0])
 
@@ -174,74 +239,15 @@ class DiscField:
         """
         Directions in which a step of ``length`` from ``q`` would break the margin.
 
-        For a circle of inflated radius ``R = r + margin`` whose centre lies at distance
-        ``D > R`` in direction ``phi``, the steps that come closer than ``R`` to the centre
-        are those within ``asin(R / D)`` of ``phi`` when the step reaches the tangent point
-        (``length**2 >= D**2 - R**2``), and otherwise those whose end point lies inside the
-        circle: within ``acos((D**2 + length**2 - R**2) / (2 D length))``. The arcs are open:
-        a step exactly along an arc's edge touches the inflated circle.
-
-        Parameters
-        ----------
-        q : complex
-            Robot position in m, within ``skin`` of the list's anchor.
-        length : float
-            Step length in m.
-        margin : float
-            Safety margin in m.
-
-        Returns
-        -------
-        list of (float, float)
-            (centre angle, half-width) in rad. From a point within ``margin`` of a surface
-            the half-plane of directions towards that obstacle is blocked.
-
+        See :func:`disc_arcs_pair`; ``q`` within ``skin`` of the list's anchor.
         """
-        return self.blocked_arcs_pair(q, length, margin, length, margin)[0]
+        return disc_arcs_pair(q, self.near, length, margin, length, margin)[0]
 
     def blocked_arcs_pair(self, q: complex, length: float, margin: float,
                           long_length: float, long_margin: float
                           ) -> Tuple[List[Arc], List[Arc]]:
-        """
-        :meth:`blocked_arcs` for two steps at once (one pass over the obstacles).
-
-        Parameters
-        ----------
-        q : complex
-            Robot position in m.
-        length, margin : float
-            The step and its margin in m.
-        long_length, long_margin : float
-            A longer look-ahead and its (larger or equal) margin in m.
-
-        Returns
-        -------
-        (list of (float, float), list of (float, float))
-            The arcs of the step and of the look-ahead.
-
-        """
-        short: List[Arc] = []
-        long: List[Arc] = []
-        for centre, radius in self.near:
-            offset = centre - q
-            dist = abs(offset)
-            if dist - radius - long_margin >= long_length:
-                continue
-            phi = math.atan2(offset.imag, offset.real)
-            for out, step, inflated in ((short, length, radius + margin),
-                                        (long, long_length, radius + long_margin)):
-                if dist - inflated >= step:
-                    continue
-                if dist <= inflated:
-                    out.append((phi, 0.5 * math.pi))     # the half-plane towards it
-                elif step * step >= dist * dist - inflated * inflated:
-                    out.append((phi, math.asin(inflated / dist)))
-                else:
-                    cosine = (dist * dist + step * step - inflated * inflated) \
-                        / (2.0 * dist * step)
-                    if cosine < 1.0:
-                        out.append((phi, math.acos(cosine)))
-        return short, long
+        """:meth:`blocked_arcs` for a step and a longer look-ahead (one pass)."""
+        return disc_arcs_pair(q, self.near, length, margin, long_length, long_margin)
 
     # --- array queries ---------------------------------------------------------------------
 

@@ -109,6 +109,7 @@ from apf_dwa_planner.core.escape import first_blocked
 from apf_dwa_planner.core.escape import first_free
 from apf_dwa_planner.core.escape import turning_side
 from apf_dwa_planner.core.fallback import cell_path
+from apf_dwa_planner.core.fallback import connected
 from apf_dwa_planner.core.fallback import Grid
 from apf_dwa_planner.core.fallback import wavefront
 from apf_dwa_planner.core.forces import attractive_force_at
@@ -120,6 +121,9 @@ from apf_dwa_planner.core.geometry import format_point
 from apf_dwa_planner.core.geometry import in_bounds
 from apf_dwa_planner.core.geometry import path_length
 from apf_dwa_planner.core.geometry import TIE
+from apf_dwa_planner.core.grid import GridField
+from apf_dwa_planner.core.grid import OccupancyMap
+from apf_dwa_planner.core.grid import PreparedMap
 from apf_dwa_planner.core.obstacles import DiscField
 from apf_dwa_planner.core.result import Escape
 from apf_dwa_planner.core.result import Fallback
@@ -223,6 +227,25 @@ def _check_inputs(start: FloatArray, goal: FloatArray, obstacles: FloatArray,
     return None
 
 
+def _check_map(start: FloatArray, goal: FloatArray, field: GridField, config: PlannerConfig
+               ) -> Optional[Tuple[PlanStatus, str]]:
+    """Return the failure for a start or goal off the map or too close to a cell, or None."""
+    grid = field.grid
+    for name, point, status in (('start', start, PlanStatus.START_OCCUPIED),
+                                ('goal', goal, PlanStatus.GOAL_OCCUPIED)):
+        if not grid.contains(complex(point[0], point[1])):
+            return (PlanStatus.OUT_OF_BOUNDS,
+                    f'{name} {format_point(point)} is outside the map ({grid.describe()})')
+        clearance = float(field.global_clearance(point.reshape(1, 2))[0])
+        if clearance < config.safety_margin:
+            where = 'inside an occupied cell' if clearance < 0.0 else (
+                f'{clearance:.3f} m from an occupied cell (cells count as their '
+                f"circumscribed discs) or the map's edge")
+            return status, (f'{name} {format_point(point)} is {where}; it needs a clearance '
+                            f'of at least safety_margin = {config.safety_margin:g} m')
+    return None
+
+
 def _xy(point: complex) -> str:
     return format_point((point.real, point.imag))
 
@@ -234,7 +257,7 @@ class _Walk:
     Points are complex numbers ``x + 1j * y`` in m; the raw path is a Python list of them.
     """
 
-    def __init__(self, start: FloatArray, goal: FloatArray, field: DiscField,
+    def __init__(self, start: FloatArray, goal: FloatArray, field: Union[DiscField, GridField],
                  config: PlannerConfig, improved: bool, deadline: float) -> None:
         self.config = config
         self.field = field
@@ -619,9 +642,7 @@ class _Walk:
         q, goal, step, margin = self.q, self.goal, self.step, self.margin
         grid = Grid(self._grid_box(), 0.5 * step, self.field.grid_clearance, margin)
         where = f'a grid of {grid.cell:.3g} m'
-        goal_cell = grid.index(goal)
-        dist = wavefront(grid.optimistic, [grid.index(q)], [goal_cell], self.check_time)
-        if dist[goal_cell] < 0:
+        if not connected(grid.optimistic, grid.index(q), grid.index(goal), self.check_time):
             raise _Failure(failure.status, f'{failure.message} (confirmed on {where})')
         sources = self._entry_cells(grid, q, lambda c: self.segment_clear(q, c))
         targets = self._entry_cells(grid, goal, lambda c: self.segment_clear(c, goal))
@@ -637,7 +658,10 @@ class _Walk:
         cells = cell_path(dist, min(reached, key=lambda t: dist[t]))
         polyline = [q] + [grid.centre(*c) for c in cells] + [goal]
         array = np.array([[p.real, p.imag] for p in polyline])
-        keep = shortcut_indices(array, self.field.obstacles, margin, 'paper')
+        # Pulled straight with a micrometre to spare, so that no point of it lies on a tie.
+        shortcut_obstacles = (self.field if isinstance(self.field, GridField)
+                              else self.field.obstacles)
+        keep = shortcut_indices(array, shortcut_obstacles, margin + 1e-6, 'paper')
         polyline = [polyline[i] for i in keep]
         points: List[complex] = []
         for a, b in zip(polyline, polyline[1:]):
@@ -884,7 +908,8 @@ class _Walk:
 
 
 def plan(start: ArrayLike, goal: ArrayLike, obstacles: ArrayLike = (),
-         config: Optional[PlannerConfig] = None, method: str = 'improved') -> PlanResult:
+         config: Optional[PlannerConfig] = None, method: str = 'improved',
+         grid: Union[OccupancyMap, PreparedMap, None] = None) -> PlanResult:
     """
     Plan a collision-free path with classic or improved APF, then shorten it.
 
@@ -899,6 +924,11 @@ def plan(start: ArrayLike, goal: ArrayLike, obstacles: ArrayLike = (),
     method : {'improved', 'classic'}
         ``'improved'``: APF with the escape of Section III.B; ``'classic'``: plain APF that
         fails at the first local minimum.
+    grid : OccupancyMap or PreparedMap, optional
+        A map to plan on besides the circles (see :mod:`~apf_dwa_planner.core.grid` for
+        how its cells become obstacles). A :class:`~apf_dwa_planner.core.grid.PreparedMap`
+        is reused as it is; an ``OccupancyMap`` is prepared for this call (its distance
+        transform).
 
     Returns
     -------
@@ -930,6 +960,10 @@ def plan(start: ArrayLike, goal: ArrayLike, obstacles: ArrayLike = (),
         obs = as_obstacles(obstacles)
     except ValueError as error:
         return _failure(PlanStatus.INVALID_INPUT, str(error), method, t0)
+    if grid is not None and not isinstance(grid, (OccupancyMap, PreparedMap)):
+        return _failure(PlanStatus.INVALID_INPUT,
+                        f'grid must be an OccupancyMap or a PreparedMap, got '
+                        f'{type(grid).__name__}', method, t0)
     problem = _check_inputs(start_xy, goal_xy, obs, config)
     if problem is not None:
         return _failure(problem[0], problem[1], method, t0)
@@ -937,7 +971,17 @@ def plan(start: ArrayLike, goal: ArrayLike, obstacles: ArrayLike = (),
     step = config.step_size
     reach = max(config.rho_0, config.dist_max + config.safety_margin,
                 config.safety_margin + (BRIDGE_STEPS + BRIDGE_SLACK) * step)
-    field = DiscField(obs, reach, skin=max(10.0 * step, 0.5))
+    skin = max(10.0 * step, 0.5)
+    field: Union[DiscField, GridField]
+    if grid is None:
+        field = DiscField(obs, reach, skin)
+    else:
+        prepared = grid if isinstance(grid, PreparedMap) else PreparedMap(grid)
+        field = GridField(prepared, reach, skin, obs,
+                          safety_reach=config.safety_margin + (BRIDGE_STEPS + 1) * step)
+        problem = _check_map(start_xy, goal_xy, field, config)
+        if problem is not None:
+            return _failure(problem[0], problem[1], method, t0)
     deadline = t0 + config.timeout
     walk = _Walk(start_xy, goal_xy, field, config, method == 'improved', deadline)
     try:
@@ -948,8 +992,8 @@ def plan(start: ArrayLike, goal: ArrayLike, obstacles: ArrayLike = (),
     raw = walk.array()
     iterations = len(raw) - 1
     try:
-        optimized = shorten_path(raw, obs, config.safety_margin, config.shortening,
-                                 deadline=deadline)
+        optimized = shorten_path(raw, obs if grid is None else field, config.safety_margin,
+                                 config.shortening, deadline=deadline)
     except DeadlineExceeded:
         return _failure(PlanStatus.TIMEOUT,
                         f'planning exceeded timeout = {config.timeout:g} s while shortening '

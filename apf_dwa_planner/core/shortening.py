@@ -71,7 +71,7 @@ def _check(deadline: Optional[float]) -> None:
         raise DeadlineExceeded()
 
 
-class _Discs:
+class DiscShortcuts:
     """The obstacles as the shortening queries them: shortcut fans and single segments."""
 
     def __init__(self, obstacles: FloatArray, margin: float) -> None:
@@ -147,8 +147,26 @@ class _Discs:
                 return False
         return segment_gap(a, b, near, margin) > TIE
 
+    def verify(self, path: FloatArray) -> bool:
+        """Whether every segment of ``path`` passes the array test of the path's contract."""
+        return bool(segments_clear(path[:-1], path[1:], self.obstacles, self.margin).all())
 
-def _paper_next(points: ComplexArray, anchor: int, discs: _Discs) -> int:
+
+def shortcuts(obstacles: object, margin: float) -> DiscShortcuts:
+    """
+    Return the shortcut tester of ``obstacles``: circles as an (N, 3) array, or a field (a map).
+
+    A field offers ``shortcut_tester(margin)`` (see
+    :class:`~apf_dwa_planner.core.grid.GridField`).
+    """
+    maker = getattr(obstacles, 'shortcut_tester', None)
+    if maker is not None:
+        tester: DiscShortcuts = maker(margin)
+        return tester
+    return DiscShortcuts(np.asarray(obstacles, dtype=np.float64), margin)
+
+
+def _paper_next(points: ComplexArray, anchor: int, discs: DiscShortcuts) -> int:
     """Next anchor of the greedy pass (Fig. 6), testing shortcuts in growing chunks."""
     last = len(points) - 1
     best = anchor + 1                      # L_{i,i+1} was checked while planning
@@ -165,7 +183,7 @@ def _paper_next(points: ComplexArray, anchor: int, discs: _Discs) -> int:
     return best
 
 
-def _farthest_next(points: ComplexArray, anchor: int, discs: _Discs) -> int:
+def _farthest_next(points: ComplexArray, anchor: int, discs: DiscShortcuts) -> int:
     """Farthest point from the anchor whose shortcut is accepted."""
     if anchor + 2 >= len(points):
         return anchor + 1
@@ -174,7 +192,7 @@ def _farthest_next(points: ComplexArray, anchor: int, discs: _Discs) -> int:
     return anchor + 2 + int(visible[-1]) if len(visible) else anchor + 1
 
 
-def _optimal_indices(points: ComplexArray, discs: _Discs, deadline: Optional[float]
+def _optimal_indices(points: ComplexArray, discs: DiscShortcuts, deadline: Optional[float]
                      ) -> List[int]:
     """
     Return the shortest subsequence of accepted shortcuts, by A* over the raw points.
@@ -238,7 +256,7 @@ def _optimal_indices(points: ComplexArray, discs: _Discs, deadline: Optional[flo
     return indices[::-1]
 
 
-def shortcut_indices(path: FloatArray, obstacles: FloatArray, safety_margin: float,
+def shortcut_indices(path: FloatArray, obstacles: object, safety_margin: float,
                      mode: str = 'paper', deadline: Optional[float] = None) -> List[int]:
     """
     Return the indices of the raw points kept by a shortening pass (Section IV, Fig. 6).
@@ -248,8 +266,8 @@ def shortcut_indices(path: FloatArray, obstacles: FloatArray, safety_margin: flo
     path : ndarray, shape (N, 2)
         Raw path T_1 ... T_n in m; consecutive segments are assumed accepted, as the
         paper does ("L_{i,i+1} has been checked when planning the path").
-    obstacles : ndarray, shape (M, 3)
-        Circles (x, y, r) in m.
+    obstacles : ndarray, shape (M, 3), or a field
+        Circles (x, y, r) in m, or a field with a shortcut tester (:func:`shortcuts`).
     safety_margin : float
         Rectangle half-width |AT_{i+k}| in m (0.2 in the paper).
     mode : {'paper', 'farthest', 'optimal'}
@@ -272,7 +290,7 @@ def shortcut_indices(path: FloatArray, obstacles: FloatArray, safety_margin: flo
     if n <= 2:
         return list(range(n))
     points = path[:, 0] + 1j * path[:, 1]
-    discs = _Discs(obstacles, safety_margin)
+    discs = shortcuts(obstacles, safety_margin)
     if mode == 'optimal':
         return _optimal_indices(points, discs, deadline)
     step = _paper_next if mode == 'paper' else _farthest_next
@@ -299,7 +317,7 @@ def _turn(a: complex, b: complex, c: complex) -> float:
     return abs(math.atan2((second * first.conjugate()).imag, (second * first.conjugate()).real))
 
 
-def _pull_taut(vertices: List[complex], discs: _Discs, deadline: Optional[float]
+def _pull_taut(vertices: List[complex], discs: DiscShortcuts, deadline: Optional[float]
                ) -> List[complex]:
     """Pull a clear polyline taut (see ``'taut'`` in the module docstring)."""
     v = list(vertices)
@@ -353,7 +371,7 @@ def _pull_taut(vertices: List[complex], discs: _Discs, deadline: Optional[float]
     return v
 
 
-def shorten_path(path: FloatArray, obstacles: FloatArray, safety_margin: float,
+def shorten_path(path: FloatArray, obstacles: object, safety_margin: float,
                  mode: str = 'paper', deadline: Optional[float] = None) -> FloatArray:
     """
     Shorten a path by connecting its points with accepted shortcuts (Section IV).
@@ -362,8 +380,8 @@ def shorten_path(path: FloatArray, obstacles: FloatArray, safety_margin: float,
     ----------
     path : ndarray, shape (N, 2)
         Raw path in m.
-    obstacles : ndarray, shape (M, 3)
-        Circles (x, y, r) in m.
+    obstacles : ndarray, shape (M, 3), or a field
+        Circles (x, y, r) in m, or a field with a shortcut tester (:func:`shortcuts`).
     safety_margin : float
         Rectangle half-width in m.
     mode : {'paper', 'farthest', 'optimal', 'taut'}
@@ -387,11 +405,9 @@ def shorten_path(path: FloatArray, obstacles: FloatArray, safety_margin: float,
     kept = path[shortcut_indices(path, obstacles, safety_margin, 'optimal', deadline)]
     if len(kept) <= 2:
         return kept
-    discs = _Discs(obstacles, safety_margin)
+    discs = shortcuts(obstacles, safety_margin)
     taut = _pull_taut((kept[:, 0] + 1j * kept[:, 1]).tolist(), discs, deadline)
     out = np.array([[p.real, p.imag] for p in taut])
     out[0], out[-1] = path[0], path[-1]
     # The contract's own test has the last word (the pull avoids ties within TIE).
-    if not segments_clear(out[:-1], out[1:], discs.obstacles, safety_margin).all():
-        return kept
-    return out
+    return out if discs.verify(out) else kept

@@ -13,10 +13,10 @@ from apf_dwa_planner.core import plan
 from apf_dwa_planner.core import PlannerConfig
 from apf_dwa_planner.core import PlanStatus
 import apf_dwa_planner.core.planner as planner
-from apf_dwa_planner.core.reference import shortest_path
-from apf_dwa_planner.core.scenes import BUILTIN_SCENES
-from apf_dwa_planner.core.scenes import random_scene
-from apf_dwa_planner.core.scenes import u_trap_scene
+from apf_dwa_planner.tools.reference import shortest_path
+from apf_dwa_planner.tools.scenes import BUILTIN_SCENES
+from apf_dwa_planner.tools.scenes import random_scene
+from apf_dwa_planner.tools.scenes import u_trap_scene
 import numpy as np
 import pytest
 from test_core_forces import expected_step
@@ -193,8 +193,10 @@ def ring(centre, radius, count, r):
                      for a in angles])
 
 
-@pytest.mark.parametrize('case', ['goal_enclosed', 'start_enclosed', 'wall'])
-@pytest.mark.parametrize('bounded', [True, False])
+@pytest.mark.parametrize('case, bounded', [
+    ('goal_enclosed', True), ('goal_enclosed', False), ('start_enclosed', True),
+    ('start_enclosed', False), ('wall', True),      # a wall needs world_bounds to end on
+])
 def test_unreachable_goal_is_reported_at_once(case, bounded):
     """
     A boundary that closes on itself, or a wall from border to border: NO_VALID_PATH at once.
@@ -210,8 +212,6 @@ def test_unreachable_goal_is_reported_at_once(case, bounded):
     else:
         start, goal = (2.0, 5.0), (8.0, 5.0)
         obstacles = np.array([(5.0, y, 0.5) for y in np.arange(0.0, 10.01, 0.8)])
-        if not bounded:
-            pytest.skip('a wall needs world_bounds to run from border to border')
     config = PlannerConfig(world_bounds=bounds)
     result = plan(start, goal, obstacles, config)
     assert result.status is PlanStatus.NO_VALID_PATH, result.message

@@ -1,0 +1,604 @@
+"""
+Occupancy maps as the planner sees them: a grid of cells becomes obstacles for APF.
+
+:class:`OccupancyMap` holds the cells in the layout of ``nav_msgs/OccupancyGrid``: row 0 at
+the map origin (the bottom of a map_server image), cell ``(row, col)`` the square of side
+``resolution`` whose corner nearest the origin is at ``(col, row) * resolution`` in the map
+frame, the map frame placed by ``origin = (x, y, yaw)``.
+
+The model (how a grid becomes obstacles)
+----------------------------------------
+* **Cells as discs.** Every occupied cell counts as the disc that circumscribes its square
+  (radius ``resolution / sqrt(2)``, centred on the cell). The square lies inside the disc,
+  so a path that keeps ``safety_margin`` from every disc keeps it from every square: the
+  model errs on the safe side by at most ``(sqrt(2) - 1) / 2`` of a cell (1 cm at 5 cm).
+  The discs are tested with the planner's exact disc geometry (blocked arcs, the rectangle
+  test of Section IV), over the *boundary* cells only (occupied cells with a free
+  neighbour): the discs of the other cells lie inside the occupied squares around them.
+* **Outside is occupied.** The map is framed by a ring of occupied cells, so the plan keeps
+  the margin from the map's edge too, and a start or goal outside the map is out of bounds.
+* **Repulsion from the nearest obstacle.** The repulsive field is Khatib's, as for discs,
+  on the distance ``rho`` to the nearest occupied disc, pushing away from its centre:
+  ``F_rep = k_rep (1/rho - 1/rho_0) / rho**2`` along ``grad rho``. The distance comes from
+  an exact Euclidean distance transform (:mod:`~apf_dwa_planner.core.edt`) with the nearest
+  occupied cell of every cell. A wall is one obstacle, not hundreds of cells, so the field
+  does not depend on the resolution: a disc drawn into a grid repels like the disc itself.
+* **Bounds, then exact tests.** For a point ``p`` in the cell with centre ``m``, the
+  distance transform ``D(m)`` gives ``D(m) - |p - m|`` as a lower bound of the distance to
+  the nearest occupied centre. Where that bound already settles a question (the step keeps
+  the margin) it is used; otherwise the question is settled exactly against the discs
+  nearby.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import List, Optional, Sequence, Tuple
+
+from apf_dwa_planner.core.edt import edt_indices
+from apf_dwa_planner.core.escape import Arc
+from apf_dwa_planner.core.forces import repulsive_magnitude
+from apf_dwa_planner.core.forces import repulsive_potential_term
+from apf_dwa_planner.core.geometry import BoolArray
+from apf_dwa_planner.core.geometry import ComplexArray
+from apf_dwa_planner.core.geometry import fan_clear
+from apf_dwa_planner.core.geometry import FloatArray
+from apf_dwa_planner.core.obstacles import disc_arcs_pair
+from apf_dwa_planner.core.obstacles import DiscField
+from apf_dwa_planner.core.shortening import DiscShortcuts
+import numpy as np
+import numpy.typing as npt
+
+MAX_CELLS = 25_000_000
+"""Largest map in cells (5,000 x 5,000); a larger one is refused (the distance transform
+needs about 40 bytes a cell)."""
+
+Origin = Tuple[float, float, float]
+"""Pose of the map's corner: x and y in m, yaw in rad."""
+
+
+@dataclass(frozen=True)
+class OccupancyMap:
+    """
+    Occupied cells of a map, in the layout of ``nav_msgs/OccupancyGrid``.
+
+    Attributes
+    ----------
+    occupied : ndarray of bool, shape (rows, cols)
+        ``occupied[row, col]``; row 0 at the origin.
+    resolution : float
+        Side of a cell in m.
+    origin : (float, float, float)
+        The map frame's corner (cell (0, 0)'s outer corner) as x, y in m and yaw in rad.
+
+    Raises
+    ------
+    ValueError
+        For a bad map, with one line naming the problem: an empty grid, more than
+        :data:`MAX_CELLS` cells, a resolution that is not a positive finite number, or an
+        origin that is not three finite numbers.
+
+    """
+
+    occupied: BoolArray
+    resolution: float
+    origin: Origin = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        grid = np.asarray(self.occupied)
+        if grid.ndim != 2 or grid.shape[0] == 0 or grid.shape[1] == 0:
+            raise ValueError(f'the map must have rows and columns, got shape {grid.shape}')
+        if grid.size > MAX_CELLS:
+            raise ValueError(f'the map has {grid.size} cells ({grid.shape[1]} x '
+                             f'{grid.shape[0]}); at most {MAX_CELLS} are planned on')
+        resolution = float(self.resolution)
+        if not (math.isfinite(resolution) and resolution > 0.0):
+            raise ValueError(f'the map resolution must be a positive number of m, got '
+                             f'{self.resolution!r}')
+        try:
+            origin = tuple(float(v) for v in self.origin)
+        except (TypeError, ValueError):
+            raise ValueError(f'the map origin must be (x, y, yaw), got {self.origin!r}')
+        if len(origin) != 3 or not all(math.isfinite(v) for v in origin):
+            raise ValueError(f'the map origin must be three finite numbers (x, y, yaw), got '
+                             f'{self.origin!r}')
+        cells = np.array(grid, dtype=bool)
+        cells.setflags(write=False)
+        object.__setattr__(self, 'occupied', cells)
+        object.__setattr__(self, 'resolution', resolution)
+        object.__setattr__(self, 'origin', origin)
+
+    @classmethod
+    def from_values(cls, values: npt.ArrayLike, resolution: float, origin: Sequence[float],
+                    occupied_threshold: int = 65, unknown_is_obstacle: bool = True
+                    ) -> 'OccupancyMap':
+        """
+        Read ``nav_msgs/OccupancyGrid`` values: 0..100 occupancy in percent, -1 unknown.
+
+        Parameters
+        ----------
+        values : array_like of int, shape (rows, cols)
+            Cell values, row 0 at the origin.
+        resolution : float
+            Cell side in m.
+        origin : sequence of float
+            ``(x, y, yaw)`` of the map frame (m, m, rad).
+        occupied_threshold : int
+            A value at or above it is occupied.
+        unknown_is_obstacle : bool
+            Whether -1 (unknown) is occupied.
+
+        Returns
+        -------
+        OccupancyMap
+
+        Raises
+        ------
+        ValueError
+            For values outside -1..100 (naming the first one and its cell), or a bad map.
+
+        """
+        grid = np.asarray(values)
+        if grid.ndim != 2:
+            raise ValueError(f'the map values must form rows and columns, got shape '
+                             f'{grid.shape}')
+        bad = (grid < -1) | (grid > 100)
+        if bad.any():
+            row, col = (int(v) for v in np.argwhere(bad)[0])
+            raise ValueError(f'map values must lie in -1..100, got {int(grid[row, col])} at '
+                             f'row {row}, column {col}')
+        occupied = grid >= occupied_threshold
+        if unknown_is_obstacle:
+            occupied |= grid == -1
+        return cls(occupied, resolution, tuple(origin))  # type: ignore[arg-type]
+
+    @property
+    def shape(self) -> Tuple[int, int]:
+        """Return (rows, cols)."""
+        return self.occupied.shape[0], self.occupied.shape[1]
+
+    def to_map(self, p: complex) -> complex:
+        """Return the point ``p`` (world frame, m) in the map frame."""
+        x, y, yaw = self.origin
+        return (p - complex(x, y)) * complex(math.cos(yaw), -math.sin(yaw))
+
+    def to_world(self, m: complex) -> complex:
+        """Return the map-frame point ``m`` (m) in the world frame."""
+        x, y, yaw = self.origin
+        return m * complex(math.cos(yaw), math.sin(yaw)) + complex(x, y)
+
+    def contains(self, p: complex) -> bool:
+        """Whether ``p`` (world frame) lies on the map."""
+        m = self.to_map(p)
+        rows, cols = self.shape
+        return (0.0 <= m.real <= cols * self.resolution
+                and 0.0 <= m.imag <= rows * self.resolution)
+
+    def extent(self) -> Tuple[float, float, float, float]:
+        """Return the world-frame bounding box ``(xmin, ymin, xmax, ymax)`` of the map in m."""
+        rows, cols = self.shape
+        w, h = cols * self.resolution, rows * self.resolution
+        corners = [self.to_world(c)
+                   for c in (0j, complex(w, 0.0), complex(w, h), complex(0.0, h))]
+        xs, ys = [c.real for c in corners], [c.imag for c in corners]
+        return min(xs), min(ys), max(xs), max(ys)
+
+    def describe(self) -> str:
+        """One line for messages: size, resolution, origin."""
+        rows, cols = self.shape
+        x, y, yaw = self.origin
+        return (f'{cols} x {rows} cells of {self.resolution:g} m at ({x:g}, {y:g}, yaw '
+                f'{yaw:g})')
+
+
+def _dilate8(mask: BoolArray) -> BoolArray:
+    """Cells 8-connected to ``mask`` (itself included)."""
+    out = mask.copy()
+    out[1:, :] |= mask[:-1, :]
+    out[:-1, :] |= mask[1:, :]
+    grown = out.copy()
+    grown[:, 1:] |= out[:, :-1]
+    grown[:, :-1] |= out[:, 1:]
+    return grown
+
+
+class PreparedMap:
+    """
+    An occupancy map with its distance transform, made once and planned on many times.
+
+    Building it costs the distance transform (about 0.2 s for a million cells); the node
+    builds it when a map arrives and every plan reuses it.
+
+    Parameters
+    ----------
+    grid : OccupancyMap
+        The map.
+
+    """
+
+    def __init__(self, grid: OccupancyMap) -> None:
+        self.grid = grid
+        rows, cols = grid.shape
+        framed = np.ones((rows + 2, cols + 2), dtype=bool)     # outside the map: occupied
+        framed[1:-1, 1:-1] = grid.occupied
+        self.occupied = framed
+        self.boundary = framed & _dilate8(~framed)
+        distance, nearest = edt_indices(framed)
+        self.distance = (distance * grid.resolution).astype(np.float32)
+        index_type = np.int16 if max(rows, cols) + 2 < 32767 else np.int32
+        self.nearest_row = nearest[0].astype(index_type)
+        self.nearest_col = nearest[1].astype(index_type)
+
+
+class GridField:
+    """
+    An occupancy map (and circles besides) as the planner queries them.
+
+    Parameters
+    ----------
+    prepared : PreparedMap
+        The map and its distance transform.
+    reach : float
+        Largest surface distance in m at which an obstacle matters to a single-point query
+        (as for :class:`~apf_dwa_planner.core.obstacles.DiscField`).
+    skin : float
+        How far in m a query may lie from the neighbour list's anchor.
+    circles : ndarray, shape (N, 3)
+        Further circular obstacles (x, y, r) in m (markers, static obstacles).
+    safety_reach : float
+        Surface distance in m within which the discs of the map's cells are listed for the
+        exact tests of steps and arcs (the follower's look-ahead plus the margin).
+
+    """
+
+    def __init__(self, prepared: PreparedMap, reach: float, skin: float, circles: FloatArray,
+                 safety_reach: float) -> None:
+        grid = prepared.grid
+        self.grid = grid
+        self.reach = reach
+        self.skin = skin
+        self.safety_reach = safety_reach
+        self.h = grid.resolution
+        self.disc_radius = grid.resolution * math.sqrt(0.5)
+        self.circles = DiscField(circles, reach, skin)
+        self.obstacles = circles            # the circles; the map is ``grid``
+        self._occupied = prepared.occupied
+        self._boundary = prepared.boundary
+        self._distance = prepared.distance
+        self._nearest_row = prepared.nearest_row
+        self._nearest_col = prepared.nearest_col
+        x, y, yaw = grid.origin
+        self._origin = complex(x, y)
+        self._to_map = complex(math.cos(yaw), -math.sin(yaw))
+        self._to_world = complex(math.cos(yaw), math.sin(yaw))
+        self.anchor = complex(math.inf, math.inf)
+        self.near: List[Tuple[complex, float]] = []
+
+    # --- cells ---------------------------------------------------------------------------
+
+    def _cell(self, p: complex) -> Tuple[int, int, complex]:
+        """Return the framed cell (row, col) holding ``p`` and its centre (world frame)."""
+        m = (p - self._origin) * self._to_map
+        h = self.h
+        rows, cols = self._occupied.shape
+        col = min(max(int(math.floor(m.real / h)) + 1, 0), cols - 1)
+        row = min(max(int(math.floor(m.imag / h)) + 1, 0), rows - 1)
+        return row, col, self._centre(row, col)
+
+    def _centre(self, row: int, col: int) -> complex:
+        """World-frame centre of the framed cell (row, col)."""
+        m = complex((col - 0.5) * self.h, (row - 0.5) * self.h)
+        return m * self._to_world + self._origin
+
+    def _cells(self, points: ComplexArray
+               ) -> Tuple[npt.NDArray[np.intp], npt.NDArray[np.intp], ComplexArray]:
+        """:meth:`_cell` for many points."""
+        m = (points - self._origin) * self._to_map
+        rows, cols = self._occupied.shape
+        col = np.clip(np.floor(m.real / self.h).astype(np.intp) + 1, 0, cols - 1)
+        row = np.clip(np.floor(m.imag / self.h).astype(np.intp) + 1, 0, rows - 1)
+        centres = ((col - 0.5) * self.h + 1j * (row - 0.5) * self.h) * self._to_world
+        return row, col, centres + self._origin
+
+    def discs_near(self, p: complex, radius: float) -> List[Tuple[complex, float]]:
+        """
+        Return the map's obstacle discs (boundary cells) that may lie within ``radius`` of ``p``.
+
+        Parameters
+        ----------
+        p : complex
+            World point in m.
+        radius : float
+            Surface distance in m.
+
+        Returns
+        -------
+        list of (complex, float)
+            Centres (world frame) and the disc radius, in m.
+
+        """
+        row, col, _ = self._cell(p)
+        span = int(math.ceil((radius + self.disc_radius) / self.h)) + 1
+        r0, c0 = max(row - span, 0), max(col - span, 0)
+        block = self._boundary[r0:row + span + 1, c0:col + span + 1]
+        rr, cc = np.nonzero(block)
+        if len(rr) == 0:
+            return []
+        m = ((cc + c0 - 0.5) * self.h) + 1j * ((rr + r0 - 0.5) * self.h)
+        centres = m * self._to_world + self._origin
+        close = np.abs(centres - p) - self.disc_radius <= radius
+        return [(c, self.disc_radius) for c in centres[close].tolist()]
+
+    # --- the walk's single-point questions -------------------------------------------------
+
+    def update(self, q: complex, radius: float = 0.0) -> None:
+        """Make the lists exact for queries within ``radius`` of ``q``."""
+        self.circles.update(q, radius)
+        if abs(q - self.anchor) + radius <= self.skin:
+            return
+        self.anchor = q
+        self.near = self.discs_near(q, self.safety_reach + self.skin) + self.circles.near
+
+    def _map_clearance(self, p: complex) -> Tuple[float, float, complex]:
+        """
+        Bounds of the distance from ``p`` to the map's discs, and the way to the nearest.
+
+        Returns
+        -------
+        lower, upper : float
+            The distance to the nearest disc lies between them (m).
+        towards : complex
+            Unit vector from ``p`` towards the nearest occupied cell's centre (0 on it).
+
+        """
+        row, col, centre = self._cell(p)
+        lower = float(self._distance[row, col]) - abs(p - centre) - self.disc_radius
+        nearest = self._centre(int(self._nearest_row[row, col]),
+                               int(self._nearest_col[row, col]))
+        offset = nearest - p
+        dist = abs(offset)
+        return lower, dist - self.disc_radius, (offset / dist if dist > 0.0 else 0j)
+
+    def _exact_map_clearance(self, p: complex, upper: float) -> float:
+        """Return the distance from ``p`` to the map discs (m), known to be at most ``upper``."""
+        best = upper
+        for centre, radius in self.discs_near(p, max(upper, 0.0) + self.h):
+            gap = abs(p - centre) - radius
+            if gap < best:
+                best = gap
+        return best
+
+    def clearance(self, p: complex) -> float:
+        """
+        Distance in m from ``p`` to the nearest obstacle (at most :attr:`horizon`).
+
+        Exact wherever it is below the margin plus a step (``safety_reach``), else a lower
+        bound.
+        """
+        lower, upper, _ = self._map_clearance(p)
+        value = lower if lower >= self.safety_reach else self._exact_map_clearance(p, upper)
+        return min(value, self.circles.clearance(p), self.reach)
+
+    @property
+    def horizon(self) -> float:
+        """Clearance in m reported where nothing is within ``reach``."""
+        return self.reach
+
+    def nearest(self, p: complex) -> Tuple[float, complex]:
+        """Clearance of ``p`` and the unit direction towards the nearest obstacle."""
+        lower, upper, towards = self._map_clearance(p)
+        value, direction = self.circles.nearest(p)
+        if upper < value:
+            return max(lower, min(upper, self.reach)), towards
+        return value, direction
+
+    def repulsion(self, q: complex, k_rep: float, inv_rho_0: float) -> complex:
+        """Repulsion of the nearest map obstacle plus that of the circles (m/s^2)."""
+        return self.probe(q, k_rep, inv_rho_0)[1]
+
+    def probe(self, p: complex, k_rep: float, inv_rho_0: float) -> Tuple[float, complex]:
+        """Clearance of ``p`` (as :meth:`clearance`) and the repulsive force there."""
+        lower, upper, towards = self._map_clearance(p)
+        force = -repulsive_magnitude(upper, k_rep, inv_rho_0) * towards if towards else 0j
+        circles, circle_force = self.circles.probe(p, k_rep, inv_rho_0)
+        value = lower if lower >= self.safety_reach else self._exact_map_clearance(p, upper)
+        return min(value, circles, self.reach), force + circle_force
+
+    def repulsive_potential(self, q: complex, k_rep: float, inv_rho_0: float) -> float:
+        """Repulsive potential of the nearest map obstacle plus that of the circles."""
+        _, upper, _ = self._map_clearance(q)
+        return (repulsive_potential_term(upper, k_rep, inv_rho_0)
+                + self.circles.repulsive_potential(q, k_rep, inv_rho_0))
+
+    def step_clear(self, a: complex, b: complex, margin: float,
+                   clearance_b: Optional[float] = None) -> bool:
+        """
+        Whether the step ``a -> b`` keeps ``margin`` from the map's discs and the circles.
+
+        ``b`` within ``skin`` of the list's anchor; as
+        :meth:`~apf_dwa_planner.core.obstacles.DiscField.step_clear` over the listed discs.
+        """
+        if clearance_b is None:
+            clearance_b = self.clearance(b)
+        if clearance_b < margin:
+            return False
+        if clearance_b >= margin + abs(b - a):
+            return True
+        return DiscField.segment_clear_of(self.near, a, b, margin)
+
+    def blocked_arcs(self, q: complex, length: float, margin: float) -> List[Arc]:
+        """Directions in which a step of ``length`` from ``q`` would break the margin."""
+        if length + margin > self.safety_reach:
+            discs = self.discs_near(q, length + margin) + self.circles.near
+            return disc_arcs_pair(q, discs, length, margin, length, margin)[0]
+        return self.blocked_arcs_pair(q, length, margin, length, margin)[0]
+
+    def blocked_arcs_pair(self, q: complex, length: float, margin: float,
+                          long_length: float, long_margin: float
+                          ) -> Tuple[List[Arc], List[Arc]]:
+        """:meth:`blocked_arcs` for a step and a longer look-ahead, over the listed discs."""
+        return disc_arcs_pair(q, self.near, length, margin, long_length, long_margin)
+
+    # --- array questions -----------------------------------------------------------------
+
+    def clearances(self, points: ComplexArray) -> FloatArray:
+        """Estimates of the clearance of many points (the score's dist term), in m."""
+        row, col, _ = self._cells(points)
+        nearest = (((self._nearest_col[row, col] - 0.5) * self.h
+                    + 1j * (self._nearest_row[row, col] - 0.5) * self.h) * self._to_world
+                   + self._origin)
+        out = np.abs(points - nearest) - self.disc_radius
+        np.minimum(out, self.circles.clearances(points), out=out)
+        return np.minimum(out, self.reach)
+
+    def clearance_bounds(self, points: ComplexArray) -> Tuple[FloatArray, FloatArray]:
+        """Lower and upper bounds in m of the distance of many points to the map's discs."""
+        row, col, centres = self._cells(points)
+        lower = self._distance[row, col] - np.abs(points - centres) - self.disc_radius
+        nearest = (((self._nearest_col[row, col] - 0.5) * self.h
+                    + 1j * (self._nearest_row[row, col] - 0.5) * self.h) * self._to_world
+                   + self._origin)
+        return lower.astype(np.float64), np.abs(points - nearest) - self.disc_radius
+
+    def extent(self) -> Optional[Tuple[float, float, float, float]]:
+        """World-frame bounding box of the map (and the circles) in m."""
+        box = self.grid.extent()
+        circles = self.circles.extent()
+        if circles is None:
+            return box
+        return (min(box[0], circles[0]), min(box[1], circles[1]), max(box[2], circles[2]),
+                max(box[3], circles[3]))
+
+    def discs_in_box(self, points: ComplexArray, pad: float) -> Tuple[ComplexArray, FloatArray]:
+        """
+        Return the map's discs (boundary cells) within the map-frame bounding box of ``points``.
+
+        Parameters
+        ----------
+        points : ndarray of complex, shape (K,)
+            World points in m.
+        pad : float
+            Extra distance in m around the box.
+
+        Returns
+        -------
+        centres : ndarray of complex, shape (D,)
+            World-frame centres in m.
+        radii : ndarray, shape (D,)
+            The disc radius, once per centre.
+
+        """
+        m = (points - self._origin) * self._to_map
+        h = self.h
+        rows, cols = self._occupied.shape
+        grow = (pad + self.disc_radius) / h + 1.0
+        c0 = max(int(math.floor(m.real.min() / h - grow)) + 1, 0)
+        c1 = min(int(math.ceil(m.real.max() / h + grow)) + 2, cols)
+        r0 = max(int(math.floor(m.imag.min() / h - grow)) + 1, 0)
+        r1 = min(int(math.ceil(m.imag.max() / h + grow)) + 2, rows)
+        rr, cc = np.nonzero(self._boundary[r0:r1, c0:c1])
+        centres = (((cc + c0 - 0.5) * h + 1j * ((rr + r0 - 0.5) * h)) * self._to_world
+                   + self._origin)
+        return centres, np.full(len(centres), self.disc_radius)
+
+    def _certified(self, starts: ComplexArray, ends: ComplexArray, margin: float) -> BoolArray:
+        """
+        Segments that keep ``margin`` from the map's discs by the distance field alone.
+
+        Each segment is sampled at most a cell apart; a segment every sample of which has a
+        lower bound of at least the margin plus half the spacing is clear.
+        """
+        lengths = np.abs(ends - starts)
+        counts = np.ceil(lengths / self.h).astype(np.intp) + 1
+        owner = np.repeat(np.arange(len(starts)), counts)
+        offsets = np.arange(len(owner)) - np.repeat(np.cumsum(counts) - counts, counts)
+        share = offsets / np.repeat(counts - 1, counts).clip(min=1)
+        samples = starts[owner] + (ends - starts)[owner] * share
+        lower, _ = self.clearance_bounds(samples)
+        worst = np.minimum.reduceat(lower, np.cumsum(counts) - counts)
+        spacing = lengths / np.maximum(counts - 1, 1)
+        return np.asarray(worst - 0.5 * spacing >= margin, dtype=bool)
+
+    def segments_clear_map(self, starts: ComplexArray, ends: ComplexArray, margin: float
+                           ) -> BoolArray:
+        """
+        Run the rectangle test of every segment against the map's discs (not the circles).
+
+        Certified by the distance field where it can be; the others against the discs in
+        their bounding box (:func:`~apf_dwa_planner.core.geometry.fan_clear`).
+        """
+        clear = self._certified(starts, ends, margin)
+        for k in np.flatnonzero(~clear).tolist():
+            pair = np.array([starts[k], ends[k]])
+            centres, radii = self.discs_in_box(pair, margin)
+            clear[k] = bool(fan_clear(complex(starts[k]), pair[1:], centres, radii,
+                                      margin)[0])
+        return clear
+
+    def global_clearance(self, points: FloatArray) -> FloatArray:
+        """Exact clearance of points against the map's discs and every circle (m)."""
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        z = pts[:, 0] + 1j * pts[:, 1]
+        lower, upper = self.clearance_bounds(z)
+        out = np.array([lo if lo >= self.safety_reach
+                        else self._exact_map_clearance(complex(p), float(up))
+                        for p, lo, up in zip(z.tolist(), lower.tolist(), upper.tolist())])
+        return np.minimum(out, self.circles.global_clearance(pts))
+
+    def segments_clear(self, start: FloatArray, end: FloatArray, margin: float) -> BoolArray:
+        """Run the rectangle test of every segment against the map and every circle."""
+        a = np.asarray(start, dtype=np.float64).reshape(-1, 2)
+        b = np.asarray(end, dtype=np.float64).reshape(-1, 2)
+        a, b = np.broadcast_arrays(a, b)
+        clear = self.circles.segments_clear(a, b, margin)
+        clear &= self.segments_clear_map(a[:, 0] + 1j * a[:, 1], b[:, 0] + 1j * b[:, 1],
+                                         margin)
+        return clear
+
+    def grid_clearance(self, xs: FloatArray, ys: FloatArray, cap: float
+                       ) -> Tuple[FloatArray, FloatArray]:
+        """Lower and upper bounds of the clearance at grid points, for the fallback (m)."""
+        points = (xs[None, :] + 1j * ys[:, None]).reshape(-1)
+        lower, upper = self.clearance_bounds(points)
+        circles = self.circles.grid_clearance(xs, ys, cap).reshape(-1)
+        shape = (len(ys), len(xs))
+        return (np.minimum(lower, circles).reshape(shape),
+                np.minimum(np.minimum(upper, circles), cap).reshape(shape))
+
+    def shortcut_tester(self, margin: float) -> 'GridShortcuts':
+        """Return the shortening's tester for this map and its circles."""
+        return GridShortcuts(self, margin)
+
+
+class GridShortcuts(DiscShortcuts):
+    """
+    The shortening's questions on a map: fans of shortcuts, single segments, a final check.
+
+    Fans are certified by the distance field where they can be and tested against the
+    cells' discs in their bounding box otherwise; the taut pull lists the discs round its
+    path as for circles.
+    """
+
+    def __init__(self, field: GridField, margin: float) -> None:
+        super().__init__(field.obstacles, margin)
+        self.field = field
+
+    def fan(self, anchor: complex, targets: ComplexArray) -> BoolArray:
+        """Which shortcuts ``anchor -> targets[k]`` keep the margin from map and circles."""
+        clear = super().fan(anchor, targets)
+        if len(targets) == 0:
+            return clear
+        starts = np.full(len(targets), anchor, dtype=np.complex128)
+        clear &= self.field.segments_clear_map(starts, targets, self.margin)
+        return clear
+
+    def keep_near(self, points: List[complex], slack: float) -> None:
+        """List the circles and the map's discs within ``slack`` of the box of ``points``."""
+        super().keep_near(points, slack)
+        centres, radii = self.field.discs_in_box(np.array(points), slack)
+        self.listed = self.listed + list(zip(centres.tolist(), radii.tolist()))
+
+    def verify(self, path: FloatArray) -> bool:
+        """Whether every segment of ``path`` keeps the margin from the map and the circles."""
+        return bool(self.field.segments_clear(path[:-1], path[1:], self.margin).all())
