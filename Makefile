@@ -30,7 +30,7 @@ unexport PYTHONPATH AMENT_PREFIX_PATH LD_LIBRARY_PATH _ROS_WHEELS_BOOTSTRAP_COMP
 .PHONY: demo test bench bench-compare venv clean distclean
 
 demo: venv
-	MPLBACKEND=Agg $(VENV_PYTHON) -m apf_dwa_planner.demo
+	MPLBACKEND=Agg $(VENV_PYTHON) -m apf_dwa_planner.tools.demo
 
 test: venv
 	$(VENV_PYTHON) -m pytest test apf_dwa_planner --doctest-modules -q

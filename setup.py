@@ -35,9 +35,9 @@ setup(
     python_requires='>=3.10',
     entry_points={
         'console_scripts': [
-            'planner = apf_dwa_planner.node:main',
-            'apf-dwa-plan = apf_dwa_planner.cli:main',
-            'demo = apf_dwa_planner.demo:main',
+            'planner = apf_dwa_planner.ros.node:main',
+            'apf-dwa-plan = apf_dwa_planner.tools.cli:main',
+            'demo = apf_dwa_planner.tools.demo:main',
         ],
     },
 )

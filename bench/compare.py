@@ -166,12 +166,8 @@ def headline(records: Sequence[Dict[str, Any]], scenes: Sequence[BenchScene]
         st = stats(raw[s.name] for s in good)
         for key in ('median', 'p95', 'max'):
             out[f'raw_{group}_{key}'] = st[key]
-    random_names = [s.name for s in ok if s.group in scene_set.ALL_RANDOM_GROUPS]
+    out.update(targets.raw_figures(ok, raw))
     trap_names = [s.name for s in ok if s.group == scene_set.U_TRAP_GROUP]
-    out['raw_random_p95'] = stats(raw[n] for n in random_names)['p95']
-    out['raw_u_trap_median'] = stats(raw[n] for n in trap_names)['median']
-    out['raw_u_trap_max'] = stats(raw[n] for n in trap_names)['max']
-    out['raw_max'] = stats(raw.values())['max']
     out['paper_u_trap_median'] = stats(paper[n] for n in trap_names)['median']
     out['paper_u_trap_max'] = stats(paper[n] for n in trap_names)['max']
     shortened = {'paper': paper}

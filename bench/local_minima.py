@@ -57,16 +57,13 @@ def run(scenes: Optional[Sequence[BenchScene]] = None, quick: bool = False,
 
     Parameters
     ----------
-    scenes : sequence of BenchScene, optional
-        The scene set (built when omitted); its unsolvable scenes are left out.
-    quick : bool
-        20 random scenes per group instead of 200 when the set is built here.
+    scenes, quick, seed
+        The scene set, or how to build it: see :func:`scene_set.scenes_or_build`. Its
+        unsolvable scenes are left out.
     out : Path, optional
-        Output folder.
+        Output folder (``out/bench`` when omitted).
     improved, classic : dict of str to PlanResult, optional
         Plans already made (by :func:`scene_set.plan_all`), planned here when omitted.
-    seed : int
-        Base seed of the scene set.
 
     Returns
     -------

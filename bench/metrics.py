@@ -68,10 +68,8 @@ def overshoot(path: np.ndarray, goal: Sequence[float], goal_tolerance: float,
 
     Parameters
     ----------
-    path : ndarray, shape (N, 2)
-        Raw path in m.
-    goal : sequence of float
-        Goal (x, y) in m.
+    path, goal
+        The raw path (N, 2) and the goal (x, y) in m, as for :func:`approach_index`.
     goal_tolerance : float
         The planner's ``goal_tolerance`` in m: smaller retreats do not count.
     approach_radius : float

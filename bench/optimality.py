@@ -1,7 +1,7 @@
 """
 Optimality: shortened path length over the exact shortest path with the same clearance.
 
-The optimum of every scene is computed by :mod:`apf_dwa_planner.core.reference` (a tangent
+The optimum of every scene is computed by :mod:`apf_dwa_planner.tools.reference` (a tangent
 visibility graph among the obstacles inflated by ``safety_margin``, inside the world bounds,
 with Dijkstra). For every successful improved plan, each shortening mode's length is divided by
 it; medians and p95 per group and mode are printed with the goals (the paper's pass within 5 %
@@ -44,18 +44,13 @@ def run(scenes: Optional[Sequence[BenchScene]] = None, quick: bool = False,
 
     Parameters
     ----------
-    scenes : sequence of BenchScene, optional
-        The scene set (built when omitted); its unsolvable scenes are left out.
-    quick : bool
-        20 random scenes per group instead of 200 when the set is built here.
-    out : Path, optional
-        Output folder.
-    improved : dict of str to PlanResult, optional
-        Improved plans already made, planned here when omitted.
+    scenes, quick, out, seed
+        As for :func:`shortening.run`.
     rows : list of dict, optional
-        Rows of :func:`shortening.shorten_all` already computed.
-    seed : int
-        Base seed of the scene set.
+        Rows of :func:`shortening.shorten_all` already computed (then ``improved`` is not
+        needed).
+    improved : dict of str to PlanResult, optional
+        Improved plans already made, planned here when omitted and ``rows`` is too.
 
     Returns
     -------

@@ -1,9 +1,10 @@
 """
 ROS round trip: goal published -> optimized_path received, through the node in another process.
 
-Starts the ``planner`` executable (next to ``sys.executable``; ``python -c`` on
-:func:`apf_dwa_planner.node.main` when it is not installed) with a private random
-``ROS_DOMAIN_ID`` and discovery limited to localhost, publishes 25 obstacles as a latched
+Starts the ``planner`` executable (:class:`apf_dwa_planner.ros.client.PlannerProcess`, which
+finds it as ``ros2 run`` would) with a private random ``ROS_DOMAIN_ID`` and discovery limited
+to localhost, and talks to it with the project's client
+(:class:`~apf_dwa_planner.ros.client.PlannerClient`): publishes 25 obstacles as a latched
 ``MarkerArray`` (CYLINDER markers in ``map``), checks that the node has them (a goal inside an
 obstacle must come back ``GOAL_OCCUPIED``), then publishes ``goals`` goals one at a time, each
 with a unique ``header.stamp``, and waits for the ``optimized_path`` and the
@@ -21,65 +22,30 @@ import math
 import os
 from pathlib import Path
 import random
-import signal
-import subprocess
-import sys
 import time
-from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
-from apf_dwa_planner.conversions import obstacles_to_markers
-from apf_dwa_planner.conversions import status_values
 from apf_dwa_planner.core import PlannerConfig
-from apf_dwa_planner.core.reference import shortest_path
-from apf_dwa_planner.core.scenes import random_scene
-from apf_dwa_planner.core.scenes import Scene
-from builtin_interfaces.msg import Time
+from apf_dwa_planner.ros.client import PlannerClient
+from apf_dwa_planner.ros.client import PlannerExited
+from apf_dwa_planner.ros.client import PlannerProcess
+from apf_dwa_planner.tools.reference import shortest_path
+from apf_dwa_planner.tools.scenes import random_scene
+from apf_dwa_planner.tools.scenes import Scene
 from common import add_common_arguments
 from common import fmt
 from common import out_dir
 from common import pyplot
-from common import REPO_ROOT
 from common import save
 from common import stats
 from common import table
-from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped
-from nav_msgs.msg import Path as PathMsg
 import numpy as np
-import rclpy
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.qos import DurabilityPolicy
-from rclpy.qos import HistoryPolicy
-from rclpy.qos import QoSProfile
-from rclpy.qos import ReliabilityPolicy
-from visualization_msgs.msg import MarkerArray
-
-LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                     reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
-"""QoS of the obstacle publisher and of the output subscriptions (the node's outputs are
-latched)."""
-
-GOAL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
-                      reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
-"""QoS of the goal publisher (like RViz's goal tool)."""
 
 START = (0.5, 0.5)
 """Start of every plan (the node's ``start`` parameter) in m."""
 
 STAMP_BASE = 100000
 """``header.stamp.sec`` of the first goal; goal ``i`` carries ``STAMP_BASE + i``."""
-
-
-def planner_command() -> List[str]:
-    """Return the command that starts the node: ``planner`` beside the interpreter if any."""
-    exe = Path(sys.executable).parent / 'planner'
-    if exe.exists():
-        return [str(exe)]
-    return [sys.executable, '-c',
-            'import sys; from apf_dwa_planner.node import main; sys.exit(main())']
 
 
 def bench_scene(seed: int, clearance: float) -> Scene:
@@ -107,73 +73,6 @@ def random_goals(scene: Scene, count: int, clearance: float, seed: int
         ref = shortest_path(START, (x, y), obstacles, clearance, scene.world_bounds)
         goals.append((float(x), float(y), ref.exists))
     return goals
-
-
-class _Client:
-    """Publishers and subscriptions of the benchmark, in an isolated rclpy context."""
-
-    def __init__(self, domain_id: int) -> None:
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node('apf_dwa_bench_roundtrip', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.goal_pub = self.node.create_publisher(PoseStamped, 'goal_pose', GOAL_QOS)
-        self.obstacle_pub = self.node.create_publisher(MarkerArray, 'obstacles', LATCHED)
-        self.paths: Dict[Tuple[int, int], Tuple[float, int]] = {}
-        self.status: Dict[Tuple[int, int], Tuple[float, Dict[str, str]]] = {}
-        self.path_sub = self.node.create_subscription(PathMsg, 'optimized_path',
-                                                      self._on_path, LATCHED)
-        self.status_sub = self.node.create_subscription(DiagnosticArray, 'planning_status',
-                                                        self._on_status, LATCHED)
-
-    def _on_path(self, msg: PathMsg) -> None:
-        key = (msg.header.stamp.sec, msg.header.stamp.nanosec)
-        self.paths[key] = (time.perf_counter(), len(msg.poses))
-
-    def _on_status(self, msg: DiagnosticArray) -> None:
-        key = (msg.header.stamp.sec, msg.header.stamp.nanosec)
-        self.status[key] = (time.perf_counter(), status_values(msg))
-
-    def spin_until(self, done: Callable[[], bool], timeout: float,
-                   proc: Optional[subprocess.Popen] = None) -> bool:
-        """Spin until ``done()`` or ``timeout`` s; false on timeout or when ``proc`` died."""
-        deadline = time.monotonic() + timeout
-        while not done():
-            if time.monotonic() > deadline or (proc is not None and proc.poll() is not None):
-                return False
-            self.executor.spin_once(timeout_sec=0.01)
-        return True
-
-    def send_goal(self, x: float, y: float, index: int) -> Tuple[Tuple[int, int], float]:
-        """Publish goal ``index``; return its stamp key and the publish time."""
-        msg = PoseStamped()
-        msg.header.frame_id = 'map'
-        msg.header.stamp = Time(sec=STAMP_BASE + index, nanosec=0)
-        msg.pose.position.x = x
-        msg.pose.position.y = y
-        msg.pose.orientation.w = 1.0
-        t0 = time.perf_counter()
-        self.goal_pub.publish(msg)
-        return (STAMP_BASE + index, 0), t0
-
-    def close(self) -> None:
-        """Destroy the node and shut the context down."""
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
-
-
-def _stop(proc: subprocess.Popen) -> Optional[int]:
-    """SIGINT the node (the process this module started), then kill it after 10 s."""
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=10.0)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=5.0)
-    return proc.returncode
 
 
 def run(goals: Optional[int] = None, quick: bool = False, out: Optional[Path] = None,
@@ -213,91 +112,80 @@ def run(goals: Optional[int] = None, quick: bool = False, out: Optional[Path] = 
     clearance = PlannerConfig().safety_margin
     scene = bench_scene(seed * 1000 + 4242, clearance)
     targets = random_goals(scene, goals, clearance, seed * 1000 + 77)
-    command = planner_command() + [
-        '--ros-args', '-p', f'start:=[{START[0]}, {START[1]}]',
-        '-p', 'world_bounds:=[0.0, 0.0, 10.0, 10.0]']
-    env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = str(domain_id)
-    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    env['PYTHONPATH'] = os.pathsep.join(
-        p for p in (str(REPO_ROOT), env.get('PYTHONPATH', '')) if p)
+    ros_args = ['-p', f'start:=[{START[0]}, {START[1]}]',
+                '-p', 'world_bounds:=[0.0, 0.0, 10.0, 10.0]']
+    # Both processes: the benchmark's traffic stays on this machine unless told otherwise.
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     log_path = folder / 'ros_roundtrip_node.log'
-    print(f'ros round trip: starting {" ".join(command[:1])} in ROS_DOMAIN_ID {domain_id}, '
-          f'{len(scene.obstacles)} obstacles, {goals} goals (node log: {log_path})', flush=True)
-    result: Dict[str, Any] = {'goals': goals, 'domain_id': domain_id, 'command': command,
-                              'plots': []}
-    with open(log_path, 'w') as log:
-        proc = subprocess.Popen(command, env=env, stdout=log, stderr=subprocess.STDOUT)
-        client = None
-        try:
-            client = _Client(domain_id)
-            c = client
-            up = c.spin_until(lambda: (c.goal_pub.get_subscription_count() > 0
-                                       and c.obstacle_pub.get_subscription_count() > 0
-                                       and c.path_sub.get_publisher_count() > 0
-                                       and c.status_sub.get_publisher_count() > 0),
-                              startup_timeout, proc)
-            if not up:
-                result['error'] = (f'the node did not come up within {startup_timeout:g} s '
-                                   f'(exit code {proc.poll()}); see {log_path}')
-                print(f'ros round trip: {result["error"]}', flush=True)
-                return result
-            c.obstacle_pub.publish(obstacles_to_markers(scene.obstacles, 'map', ns='bench',
-                                                        clear=False))
-            # Probe: a goal on an obstacle centre must be GOAL_OCCUPIED once the markers
-            # arrived. Resend (new stamp) every 0.5 s until then.
-            probe = -1
-            ox, oy = float(scene.obstacles[0, 0]), float(scene.obstacles[0, 1])
-            deadline = time.monotonic() + startup_timeout
-            have_obstacles = False
-            while time.monotonic() < deadline and not have_obstacles:
-                key, _ = c.send_goal(ox, oy, probe)
-                c.spin_until(lambda: key in c.status, 0.5, proc)
-                have_obstacles = (key in c.status
-                                  and c.status[key][1].get('result') == 'GOAL_OCCUPIED')
-                probe -= 1
-            if not have_obstacles:
-                result['error'] = f'the node never reported the obstacles; see {log_path}'
-                print(f'ros round trip: {result["error"]}', flush=True)
-                return result
-            latency, status_latency, planning, overhead = [], [], [], []
-            answered = lost = correct = successes = 0
-            wrong: List[str] = []
-            last_print = time.monotonic()
-            for i, (x, y, reachable) in enumerate(targets):
-                key, t0 = c.send_goal(x, y, i)
-                ok = c.spin_until(lambda: key in c.paths and key in c.status, goal_timeout,
-                                  proc)
-                if not ok:
-                    lost += 1
-                    if proc.poll() is not None:
-                        break
-                    continue
-                answered += 1
-                t_path = c.paths[key][0]
-                t_status, values = c.status[key]
-                success = values.get('result') == 'SUCCESS'
-                successes += success
-                if success == reachable:
-                    correct += 1
-                else:
-                    wrong.append(f'goal ({x:.2f}, {y:.2f}): {values.get("result")}, '
-                                 f'reference says {"reachable" if reachable else "no path"}')
-                latency.append(1e3 * (t_path - t0))
-                status_latency.append(1e3 * (t_status - t0))
-                try:
-                    plan_ms = float(values.get('planning_time_ms', 'nan'))
-                except ValueError:
-                    plan_ms = math.nan
-                planning.append(plan_ms)
-                overhead.append(1e3 * (max(t_path, t_status) - t0) - plan_ms)
-                if time.monotonic() - last_print > 2.0 or i == len(targets) - 1:
-                    last_print = time.monotonic()
-                    print(f'  ros round trip: {i + 1}/{len(targets)}', flush=True)
-        finally:
-            if client is not None:
-                client.close()
-            result['returncode'] = _stop(proc)
+    result: Dict[str, Any] = {'goals': goals, 'domain_id': domain_id, 'plots': []}
+    with PlannerProcess(*ros_args, domain=domain_id, log=log_path) as proc, \
+            PlannerClient(domain=domain_id, node_name='apf_dwa_bench_roundtrip',
+                          process=proc) as c:
+        result['command'] = proc.command
+        print(f'ros round trip: starting {proc.command[0]} in ROS_DOMAIN_ID {domain_id}, '
+              f'{len(scene.obstacles)} obstacles, {goals} goals (node log: {log_path})',
+              flush=True)
+        if not c.wait_for_planner(startup_timeout):
+            result['error'] = (f'the node did not come up within {startup_timeout:g} s '
+                               f'(exit code {proc.poll()}); see {log_path}')
+            print(f'ros round trip: {result["error"]}', flush=True)
+            return result
+        c.set_obstacles(scene.obstacles, ns='bench')
+        # Probe: a goal on an obstacle centre must be GOAL_OCCUPIED once the markers
+        # arrived. Resend (new stamp) every 0.5 s until then.
+        ox, oy = float(scene.obstacles[0, 0]), float(scene.obstacles[0, 1])
+        deadline = time.monotonic() + startup_timeout
+        have_obstacles = False
+        probe = STAMP_BASE - 1
+        while time.monotonic() < deadline and not have_obstacles:
+            stamp = c.send_goal(ox, oy, stamp=(probe, 0))
+            try:
+                have_obstacles = c.wait_for_answer(stamp, 0.5).status == 'GOAL_OCCUPIED'
+            except (TimeoutError, PlannerExited):
+                pass
+            probe -= 1
+        if not have_obstacles:
+            result['error'] = f'the node never reported the obstacles; see {log_path}'
+            print(f'ros round trip: {result["error"]}', flush=True)
+            return result
+        latency, status_latency, planning, overhead = [], [], [], []
+        answered = lost = correct = successes = 0
+        wrong: List[str] = []
+        last_print = time.monotonic()
+        for i, (x, y, reachable) in enumerate(targets):
+            t0 = time.perf_counter()
+            stamp = c.send_goal(x, y, stamp=(STAMP_BASE + i, 0))
+            try:
+                answer = c.wait_for_answer(stamp, goal_timeout)
+            except TimeoutError:
+                lost += 1
+                continue
+            except PlannerExited:
+                lost += 1
+                break
+            answered += 1
+            t_path = c.arrival(stamp, 'optimized_path')
+            t_status = c.arrival(stamp, 'planning_status')
+            assert t_path is not None and t_status is not None
+            successes += answer.success
+            if answer.success == reachable:
+                correct += 1
+            else:
+                wrong.append(f'goal ({x:.2f}, {y:.2f}): {answer.status}, '
+                             f'reference says {"reachable" if reachable else "no path"}')
+            latency.append(1e3 * (t_path - t0))
+            status_latency.append(1e3 * (t_status - t0))
+            try:
+                plan_ms = float(answer.values.get('planning_time_ms', 'nan'))
+            except ValueError:
+                plan_ms = math.nan
+            planning.append(plan_ms)
+            overhead.append(1e3 * (max(t_path, t_status) - t0) - plan_ms)
+            if time.monotonic() - last_print > 2.0 or i == len(targets) - 1:
+                last_print = time.monotonic()
+                print(f'  ros round trip: {i + 1}/{len(targets)}', flush=True)
+        c.close()
+        result['returncode'], _ = proc.stop()
     lat, st_lat = stats(latency), stats(status_latency)
     pl, ov = stats(planning), stats(overhead)
     share = pl['median'] / stats(max(a, b) for a, b in zip(latency, status_latency))['median']

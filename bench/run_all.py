@@ -31,7 +31,6 @@ from common import table
 import local_minima
 import metrics
 import optimality
-import ros_roundtrip
 import scene_set
 import shortening
 import speed
@@ -216,8 +215,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 
     if not args.skip_ros:
         _section('f. ROS round trip')
-        results['ros_roundtrip'] = _guard('ros_roundtrip', lambda: ros_roundtrip.run(
-            goals=args.goals, quick=args.quick, out=folder, seed=args.seed), failed)
+
+        def round_trip() -> Dict[str, Any]:
+            import ros_roundtrip  # rclpy is imported only when the round trip runs
+            return ros_roundtrip.run(goals=args.goals, quick=args.quick, out=folder,
+                                     seed=args.seed)
+
+        results['ros_roundtrip'] = _guard('ros_roundtrip', round_trip, failed)
         if 'error' in results['ros_roundtrip'] and 'ros_roundtrip' not in failed:
             failed.append('ros_roundtrip')
 

@@ -7,14 +7,14 @@ U-trap family and scenes without any path, in the groups below.
 Groups
 ------
 ``traps``
-    The built-in trap scenes of :mod:`apf_dwa_planner.core.scenes` (Figs. 2 and 3, U trap,
+    The built-in trap scenes of :mod:`apf_dwa_planner.tools.scenes` (Figs. 2 and 3, U trap,
     obstacles close around the goal, narrow gap): classic APF is expected to fail there.
 ``builtin``
     Any other built-in scene (none at the time of writing).
 ``paper``
     The four Fig. 13-like scenes ``paper_scene_1`` .. ``paper_scene_4``.
 ``random_r0.5``
-    Scenes of :func:`apf_dwa_planner.core.scenes.random_scene` in the paper's 10 m x 10 m
+    Scenes of :func:`apf_dwa_planner.tools.scenes.random_scene` in the paper's 10 m x 10 m
     world (``world_bounds`` set to it), corner to corner, with 5 to 25 obstacles (cycling
     through the counts) of the paper's radius 0.5 m.
 ``random_r0.2-1.0``
@@ -25,7 +25,7 @@ Groups
     path inside the bounds is a path in the plane, so they are solvable too; the optimum is
     solved again without bounds (it may be shorter).
 ``u_trap``
-    :func:`apf_dwa_planner.core.scenes.u_trap_scene` of inner size 2x3, 3x4, 4x5, 5x6 and 6x7
+    :func:`apf_dwa_planner.tools.scenes.u_trap_scene` of inner size 2x3, 3x4, 4x5, 5x6 and 6x7
     m (width x depth), four orientations, start in front of the pocket and inside it, with and
     without world bounds (80 scenes).
 ``unsolvable``
@@ -34,10 +34,10 @@ Groups
     rings with surface gaps narrower than twice the margin, rings of small discs, a ring
     amid random clutter; each bounded and unbounded), and walls of discs from world border
     to border between start and goal (bounded only: without bounds a wall can be walked
-    round).
+    round); see :mod:`unsolvable`.
 
 Every scene of the solvable groups has a path keeping ``safety_margin`` from every obstacle;
-the exact reference solver (:mod:`apf_dwa_planner.core.reference`) decides, and its optimum is
+the exact reference solver (:mod:`apf_dwa_planner.tools.reference`) decides, and its optimum is
 stored with each scene. Random draws without a path are dropped; a built-in, U-trap or
 unsolvable scene that the reference classifies otherwise than intended raises (or, for a
 built-in scene, is dropped with a message). Run this module to print the set.
@@ -49,24 +49,23 @@ from __future__ import annotations
 import argparse
 import dataclasses
 from dataclasses import dataclass
-import math
 from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 from apf_dwa_planner.core import plan
 from apf_dwa_planner.core import PlannerConfig
 from apf_dwa_planner.core import PlanResult
-from apf_dwa_planner.core.reference import ReferencePath
-from apf_dwa_planner.core.reference import shortest_path
-from apf_dwa_planner.core.scenes import BUILTIN_SCENES
-from apf_dwa_planner.core.scenes import PAPER_WORLD
-from apf_dwa_planner.core.scenes import random_scene
-from apf_dwa_planner.core.scenes import Scene
-from apf_dwa_planner.core.scenes import u_trap_scene
+from apf_dwa_planner.tools.reference import ReferencePath
+from apf_dwa_planner.tools.reference import shortest_path
+from apf_dwa_planner.tools.scenes import BUILTIN_SCENES
+from apf_dwa_planner.tools.scenes import random_scene
+from apf_dwa_planner.tools.scenes import Scene
+from apf_dwa_planner.tools.scenes import u_trap_scene
 from common import add_common_arguments
 from common import Progress
 from common import random_count
 from common import table
 import numpy as np
+from unsolvable import unsolvable_scenes
 
 RANDOM_GROUPS: Dict[str, Tuple[float, float]] = {
     'random_r0.5': (0.5, 0.5),
@@ -107,126 +106,7 @@ U_TRAPS: Tuple[Tuple[float, float, int, bool, bool], ...] = tuple(
 """Arguments ``(width, depth, orientation, start_inside, bounded)`` of the 80 U traps."""
 
 
-def _ring(centre: Sequence[float], ring_radius: float, radius: float, gap: float
-          ) -> np.ndarray:
-    """
-    Return discs of ``radius`` evenly on a circle, at most ``gap`` apart surface to surface.
-
-    Parameters
-    ----------
-    centre : sequence of float
-        Centre (x, y) of the ring in m.
-    ring_radius : float
-        Radius in m of the circle through the disc centres.
-    radius : float
-        Disc radius in m.
-    gap : float
-        Largest free gap in m between neighbouring discs (0 for touching discs).
-
-    Returns
-    -------
-    ndarray, shape (N, 3)
-
-    """
-    n = max(3, math.ceil(math.pi / math.asin(min(1.0, (2 * radius + gap) / (2 * ring_radius)))))
-    a = np.arange(n) * 2.0 * math.pi / n
-    return np.column_stack([centre[0] + ring_radius * np.cos(a),
-                            centre[1] + ring_radius * np.sin(a), np.full(n, radius)])
-
-
-def _chain(polyline: Sequence[Sequence[float]], radii: Sequence[float], gap: float
-           ) -> np.ndarray:
-    """
-    Return discs along ``polyline``, neighbours at most ``gap`` apart surface to surface.
-
-    The discs take the radii of ``radii`` in turn; the centres are placed along the polyline
-    at arc-length spacing ``r_i + r_j + gap``, so the straight gap is at most ``gap``. The
-    first centre is the polyline's first vertex, the last one its last vertex.
-
-    Parameters
-    ----------
-    polyline : sequence of (x, y)
-        Vertices in m.
-    radii : sequence of float
-        Radii in m, cycled.
-    gap : float
-        Largest surface gap in m.
-
-    Returns
-    -------
-    ndarray, shape (N, 3)
-
-    """
-    pts = np.asarray(polyline, dtype=float)
-    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
-    total = float(cum[-1])
-    arcs = [0.0]
-    k = 0
-    while True:
-        step = radii[k % len(radii)] + radii[(k + 1) % len(radii)] + gap
-        if arcs[-1] + step >= total:
-            break
-        arcs.append(arcs[-1] + step)
-        k += 1
-    arcs.append(total)
-    xs = np.interp(arcs, cum, pts[:, 0])
-    ys = np.interp(arcs, cum, pts[:, 1])
-    rs = [radii[i % len(radii)] for i in range(len(arcs))]
-    return np.column_stack([xs, ys, rs])
-
-
-def _unsolvable_scenes(seed: int) -> Dict[str, Scene]:
-    """Return every unsolvable variant by name (see the module docstring)."""
-    world = PAPER_WORLD
-    out: Dict[str, Scene] = {}
-
-    def add(name: str, description: str, start: Sequence[float], goal: Sequence[float],
-            obstacles: np.ndarray, bounded: Tuple[bool, ...] = (False, True)) -> None:
-        for b in bounded:
-            full = name + ('_bounded' if b else '')
-            out[full] = Scene(full, description, start=start, goal=goal, obstacles=obstacles,
-                              world_bounds=world if b else ())
-
-    rng = np.random.default_rng(seed * 100000 + 90000)
-    for end in ('goal', 'start'):
-        start, goal = ((1.0, 5.0), (6.5, 5.0)) if end == 'goal' else ((3.5, 5.0), (9.0, 5.0))
-        centre = goal if end == 'goal' else start
-        for ring_radius, radius, gap in ((1.0, 0.5, 0.0), (1.5, 0.5, 0.3), (2.5, 0.5, 0.1),
-                                         (1.2, 0.2, 0.3)):
-            add(f'{end}_ring_R{ring_radius:g}_r{radius:g}_gap{gap:g}',
-                f'The {end} enclosed by a ring of radius {ring_radius:g} m of discs r = '
-                f'{radius:g} m, surface gaps <= {gap:g} m', start, goal,
-                _ring(centre, ring_radius, radius, gap))
-        # A ring round the corner of a random scene: with bounds the ring and the border
-        # close it together.
-        clutter = random_scene(seed * 100000 + 90000 + (end == 'start'), n_obstacles=15)
-        corner = clutter.goal if end == 'goal' else clutter.start
-        ring = _ring(corner, 1.5, 0.5, 0.2)
-        far = np.hypot(clutter.obstacles[:, 0] - corner[0],
-                       clutter.obstacles[:, 1] - corner[1]) > 2.5
-        add(f'{end}_ring_clutter', f'The {end} in a corner enclosed by a ring amid 15 random '
-            f'discs', clutter.start, clutter.goal,
-            np.vstack([clutter.obstacles[far], ring]))
-    walls = [
-        ('wall_straight', 'A straight wall of touching discs r = 0.5 m at x = 5 m',
-         (1.0, 5.0), (9.0, 5.0), _chain([(5.0, 0.0), (5.0, 10.0)], [0.5], 0.0)),
-        ('wall_straight_gaps', 'A straight wall at x = 5 m with 0.3 m gaps (< 2 x margin)',
-         (1.0, 5.0), (9.0, 5.0), _chain([(5.0, 0.0), (5.0, 10.0)], [0.5], 0.3)),
-        ('wall_diagonal', 'A diagonal wall from (0, 10) to (10, 0) across the corner-to-'
-         'corner line', (0.5, 0.5), (9.5, 9.5),
-         _chain([(0.0, 10.0), (10.0, 0.0)], [0.5], 0.1)),
-        ('wall_zigzag', 'A zigzag wall of discs r = 0.3..0.7 m with gaps of 0.25 m',
-         (1.0, 5.0), (9.0, 5.0),
-         _chain([(4.0, 0.0), (6.0, 2.5), (4.0, 5.0), (6.0, 7.5), (4.0, 10.0)],
-                list(rng.uniform(0.3, 0.7, 7)), 0.25)),
-    ]
-    for name, description, start, goal, obstacles in walls:
-        add(name, description, start, goal, obstacles, bounded=(True,))
-    return out
-
-
-UNSOLVABLE_NAMES: Tuple[str, ...] = tuple(_unsolvable_scenes(0))
+UNSOLVABLE_NAMES: Tuple[str, ...] = tuple(unsolvable_scenes(0))
 """Names of the unsolvable variants (bounded ones end in ``_bounded``)."""
 
 
@@ -388,7 +268,7 @@ def build(n_random: int = 200, seed: int = 0, clearance: Optional[float] = None,
         if not ref.exists:
             raise RuntimeError(f'{scene.name}: the U trap has no path ({ref.reason})')
         out.append(BenchScene(scene, U_TRAP_GROUP, ref))
-    variants = _unsolvable_scenes(seed)
+    variants = unsolvable_scenes(seed)
     names = UNSOLVABLE_NAMES if unsolvable is None else tuple(unsolvable)
     for name in names:
         scene = variants[name]
@@ -440,7 +320,24 @@ def plan_all(scenes: Sequence[BenchScene], method: str = 'improved',
 
 def scenes_or_build(scenes: Optional[Sequence[BenchScene]], quick: bool, seed: int
                     ) -> Sequence[BenchScene]:
-    """Return ``scenes``, or build the set (20 random scenes per group when ``quick``)."""
+    """
+    Return ``scenes``, or build the set: what the parts' ``run(scenes, quick, seed)`` take.
+
+    Parameters
+    ----------
+    scenes : sequence of BenchScene, optional
+        A scene set already built, returned as it is.
+    quick : bool
+        Build 20 random scenes per group instead of 200.
+    seed : int
+        Base seed of the set to build.
+
+    Returns
+    -------
+    sequence of BenchScene
+        The scenes.
+
+    """
     return scenes if scenes is not None else build(n_random=20 if quick else 200, seed=seed)
 
 

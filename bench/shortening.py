@@ -122,15 +122,14 @@ def run(scenes: Optional[Sequence[BenchScene]] = None, quick: bool = False,
     Parameters
     ----------
     scenes : sequence of BenchScene, optional
-        The scene set (built when omitted); its unsolvable scenes are left out.
-    quick : bool
-        20 random scenes per group instead of 200 when the set is built here.
+        The scene set; only its solvable scenes are used.
+    quick, seed
+        When ``scenes`` is omitted, the set is built (:func:`scene_set.scenes_or_build`):
+        20 random scenes per group with ``quick``, else 200, from base seed ``seed``.
     out : Path, optional
-        Output folder.
+        Output folder (``out/bench`` when omitted).
     improved : dict of str to PlanResult, optional
         Improved plans already made, planned here when omitted.
-    seed : int
-        Base seed of the scene set.
 
     Returns
     -------

@@ -30,9 +30,9 @@ from typing import Any, Dict, List, Optional, Sequence
 
 from apf_dwa_planner.core import plan
 from apf_dwa_planner.core import PlannerConfig
-from apf_dwa_planner.core.scenes import random_scene
-from apf_dwa_planner.core.scenes import Scene
 from apf_dwa_planner.core.shortening import shorten_path
+from apf_dwa_planner.tools.scenes import random_scene
+from apf_dwa_planner.tools.scenes import Scene
 from common import fmt
 from common import out_dir
 from common import Progress

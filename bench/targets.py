@@ -67,6 +67,31 @@ TARGETS: Dict[str, Tuple[str, float]] = {
 """Target of issue 8 per figure: comparison and bound."""
 
 
+def raw_figures(ok: Sequence[BenchScene], raw_ratio: Dict[str, float]) -> Dict[str, float]:
+    """
+    Return the figures of the raw path against the optimum that the targets judge.
+
+    Parameters
+    ----------
+    ok : sequence of BenchScene
+        The solvable scenes the improved method succeeded on.
+    raw_ratio : dict of str to float
+        Raw length / optimum by scene name, for every scene of ``ok``.
+
+    Returns
+    -------
+    dict
+        ``raw_random_p95`` (every random group), ``raw_u_trap_median``,
+        ``raw_u_trap_max`` and ``raw_max`` (NaN where no scene counts).
+
+    """
+    random_names = [s.name for s in ok if s.group in scene_set.ALL_RANDOM_GROUPS]
+    traps = stats(raw_ratio[s.name] for s in ok if s.group == scene_set.U_TRAP_GROUP)
+    return {'raw_random_p95': stats(raw_ratio[n] for n in random_names)['p95'],
+            'raw_u_trap_median': traps['median'], 'raw_u_trap_max': traps['max'],
+            'raw_max': stats(raw_ratio.values())['max']}
+
+
 def verdict(key: str, value: float) -> Optional[bool]:
     """Return whether ``value`` meets the target ``key`` (None when it is NaN)."""
     op, bound = TARGETS[key]
@@ -183,12 +208,7 @@ def evaluate(scenes: Sequence[BenchScene], timing: Dict[str, Dict[str, Any]],
                               for s in unsolv]
 
     # Raw and shortened length against the optimum.
-    random_names = [s.name for s in ok if s.group in scene_set.ALL_RANDOM_GROUPS]
-    trap_names = [s.name for s in ok if s.group == scene_set.U_TRAP_GROUP]
-    res['raw_random_p95'] = stats(raw_ratio[n] for n in random_names)['p95']
-    res['raw_u_trap_max'] = stats(raw_ratio[n] for n in trap_names)['max']
-    res['raw_u_trap_median'] = stats(raw_ratio[n] for n in trap_names)['median']
-    res['raw_max'] = stats(raw_ratio.values())['max']
+    res.update(raw_figures(ok, raw_ratio))
     res['raw_worst'] = max(raw_ratio, key=raw_ratio.get) if raw_ratio else ''
     res['u_trap_missing'] = sum(1 for s in solv if s.group == scene_set.U_TRAP_GROUP
                                 and not imp[s.name].success)

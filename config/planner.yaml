@@ -1,6 +1,6 @@
 # Parameters of the apf_dwa_planner node, every one at its default.
-# Generated from the schema by `python -m apf_dwa_planner.parameters --yaml`;
-# edit apf_dwa_planner/core/config.py or apf_dwa_planner/parameters.py, not this file.
+# Generated from the schema by `python -m apf_dwa_planner.tools.paramdoc --yaml`;
+# edit apf_dwa_planner/{core/config.py,ros/parameters.py}, not this file.
 # Use: ros2 run apf_dwa_planner planner --ros-args --params-file config/planner.yaml
 apf_dwa_planner:
   ros__parameters:

@@ -1,19 +1,22 @@
 """
-Shared helpers of the node tests: the in-process harness, the child-process probe, checks.
+Shared helpers of the node tests: thin fixtures on the one client, checks, rejection tables.
 
-Not a test module (pytest collects ``test_*.py`` only): ``test_node.py``,
-``test_robustness.py``, ``test_node_process.py``, ``test_robustness_process.py`` and
-``test_readme.py`` import it as ``from ros_harness import ...`` (pytest puts this folder on
-``sys.path``). Every wait here is bounded: spin until a condition holds or a deadline passes.
+Not a test module (pytest collects ``test_*.py`` only): the tests of ``test/ros`` and
+``test/process`` import it as ``from ros_harness import ...`` (``test/conftest.py`` puts this
+folder on ``sys.path``). Every wait is bounded: the client spins until a condition holds or a
+deadline passes (:meth:`apf_dwa_planner.ros.client.PlannerClient.spin_until`).
 
 * Messages and checks: :func:`goal_msg`, :func:`plan_request`, :func:`circle_marker`,
   :func:`statuses_for`, :func:`same_circles`, :func:`ring`, :func:`assert_valid_path`.
-* In process: :class:`NodeHarness`, a planner node and a probe node in a fresh namespace of
-  an isolated :class:`rclpy.context.Context`, spun by one executor in the test thread; and
-  :func:`harness_factory`, the body of a fixture that closes every harness it made.
-* Child processes: :class:`PlannerProcess` (the ``planner`` executable with its output in
-  files), :class:`ProcessProbe` (a probe node talking to it), :func:`other_domain`,
-  :func:`probe_in`, :func:`cpu_seconds`, :func:`error_lines`, :func:`run_client`.
+* Tables: :data:`PARAMETER_REJECTIONS` (every rejected parameter set, by type and value) and
+  :data:`START_UP_REJECTIONS` (every rejected start-up value), each used in process and
+  through a child process.
+* In process: :class:`NodeHarness`, a planner node and a
+  :class:`~apf_dwa_planner.ros.client.PlannerClient` in a fresh namespace of an isolated
+  context, spun by one executor in the test thread; :func:`harness_factory`.
+* Child processes: :class:`PlannerProcess` (the client's, started in a folder and domain),
+  :func:`probe_in` and :func:`watch` (a client watching it), :func:`other_domain`,
+  :func:`cpu_seconds`, :func:`error_lines`, :func:`run_client`.
 """
 
 import itertools
@@ -21,36 +24,28 @@ import math
 import os
 from pathlib import Path
 import random
-import shutil
 import signal
 import subprocess
 import sys
-import time
 import uuid
 
-from apf_dwa_planner.conversions import obstacles_to_markers
-from apf_dwa_planner.conversions import status_values
 from apf_dwa_planner.core.geometry import segments_clear
-from apf_dwa_planner.node import PlannerNode
+from apf_dwa_planner.ros import client
+from apf_dwa_planner.ros.client import PlannerClient
+from apf_dwa_planner.ros.conversions import plan_request as plan_request_of
+from apf_dwa_planner.ros.conversions import stamp_key
+from apf_dwa_planner.ros.markers import obstacles_to_markers
+from apf_dwa_planner.ros.node import PlannerNode
+from apf_dwa_planner.ros.status import status_values
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped
-from geometry_msgs.msg import PoseWithCovarianceStamped
-from geometry_msgs.msg import Quaternion
-from nav_msgs.msg import Path as PathMsg
-from nav_msgs.srv import GetPlan
 import numpy as np
-from rcl_interfaces.srv import GetParameters
-from rcl_interfaces.srv import SetParameters
+from rcl_interfaces.msg import ParameterType
+from rcl_interfaces.msg import ParameterValue
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy
-from rclpy.qos import QoSProfile
-from rclpy.qos import ReliabilityPolicy
 from visualization_msgs.msg import Marker
-from visualization_msgs.msg import MarkerArray
 
 REPO = Path(__file__).resolve().parents[1]
 PARAMS_FILE = REPO / 'config' / 'planner.yaml'
@@ -58,56 +53,6 @@ STARTUP_TIMEOUT = 30.0  # s, until a child's interface is discovered
 ANSWER_TIMEOUT = 15.0  # s, for one answer of a child
 EXIT_TIMEOUT = 15.0  # s, from SIGINT (or a bad start) until a child has exited
 MARGIN = 0.2  # m, the default safety_margin
-
-
-def reliable_qos(depth, latched):
-    """
-    Return a reliable QoS profile, transient local when ``latched``, else volatile.
-
-    Parameters
-    ----------
-    depth : int
-        History depth in messages.
-    latched : bool
-        Transient local (late joiners get the last messages) instead of volatile.
-
-    Returns
-    -------
-    rclpy.qos.QoSProfile
-        The profile.
-
-    """
-    durability = DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE
-    return QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=durability)
-
-
-def spin_until(executor, condition, what, timeout, step=0.05, proc=None):
-    """
-    Spin ``executor`` until ``condition()`` holds; fail on the deadline or when ``proc`` died.
-
-    Parameters
-    ----------
-    executor : rclpy.executors.Executor
-        Spun with ``spin_once(timeout_sec=step)``; an exception of a callback propagates.
-    condition : callable
-        Checked before every spin.
-    what : str
-        What is awaited, for the failure message.
-    timeout : float
-        Deadline in s from now.
-    step : float
-        Timeout of one ``spin_once`` in s.
-    proc : object with ``poll()``, optional
-        A child process (:class:`subprocess.Popen` or :class:`PlannerProcess`) that must stay
-        alive while waiting.
-
-    """
-    deadline = time.monotonic() + timeout
-    while not condition():
-        assert proc is None or proc.poll() is None, f'planner exited while waiting for {what}'
-        assert time.monotonic() < deadline, f'timed out waiting for {what}'
-        executor.spin_once(timeout_sec=step)
 
 
 def stamp_sequence(first_sec, nanosec=500):
@@ -119,66 +64,9 @@ def stamp_sequence(first_sec, nanosec=500):
 # Messages and checks
 # ------------------------------------------------------------------------------------------
 
-def goal_msg(x, y, stamp, z=0.0, frame='map', q=None):
-    """
-    Build a goal pose.
-
-    Parameters
-    ----------
-    x, y, z : float
-        Position in m.
-    stamp : builtin_interfaces.msg.Time
-        ``header.stamp``.
-    frame : str
-        ``header.frame_id``.
-    q : tuple of float, optional
-        Orientation ``(x, y, z, w)``; identity when omitted.
-
-    Returns
-    -------
-    geometry_msgs.msg.PoseStamped
-        The goal.
-
-    """
-    msg = PoseStamped()
-    msg.header.frame_id = frame
-    msg.header.stamp = stamp
-    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = (
-        float(x), float(y), float(z))
-    if q is not None:
-        msg.pose.orientation = Quaternion(x=q[0], y=q[1], z=q[2], w=q[3])
-    return msg
-
-
 def plan_request(goal, stamp, start=None, start_frame='', goal_frame='map'):
-    """
-    Build a request of the ``plan`` service (nav_msgs/srv/GetPlan).
-
-    Parameters
-    ----------
-    goal : tuple of float
-        Goal ``(x, y)`` in m.
-    stamp : builtin_interfaces.msg.Time
-        Stamp of the goal (the status of the answer carries it).
-    start : tuple of float, optional
-        Start ``(x, y)`` in m; left at the origin when omitted.
-    start_frame, goal_frame : str
-        ``header.frame_id`` of the start (empty: the node's start) and of the goal.
-
-    Returns
-    -------
-    nav_msgs.srv.GetPlan.Request
-        The request.
-
-    """
-    request = GetPlan.Request()
-    request.goal.header.frame_id = goal_frame
-    request.goal.header.stamp = stamp
-    request.goal.pose.position.x, request.goal.pose.position.y = map(float, goal)
-    request.start.header.frame_id = start_frame
-    if start is not None:
-        request.start.pose.position.x, request.start.pose.position.y = map(float, start)
-    return request
+    """Build a ``plan`` request (:func:`apf_dwa_planner.ros.conversions.plan_request`)."""
+    return plan_request_of(goal, stamp_key(stamp), start, start_frame, goal_frame)
 
 
 def circle_marker(ns='obs', mid=0, x=0.0, y=0.0, r=0.5, action=Marker.ADD,
@@ -186,7 +74,7 @@ def circle_marker(ns='obs', mid=0, x=0.0, y=0.0, r=0.5, action=Marker.ADD,
     """
     Build one marker of the circle ``(x, y, r)`` with this key, type and action.
 
-    Built by :func:`apf_dwa_planner.conversions.obstacles_to_markers` (which copies values
+    Built by :func:`apf_dwa_planner.ros.markers.obstacles_to_markers` (which copies values
     without checking them, so this also builds the invalid markers of the robustness tests).
 
     Parameters
@@ -276,18 +164,164 @@ def assert_valid_path(points, start, goal, obstacles, margin=MARGIN):
 
 
 # ------------------------------------------------------------------------------------------
+# Rejection tables
+# ------------------------------------------------------------------------------------------
+
+T = ParameterType
+_FIELDS = {
+    T.PARAMETER_BOOL: 'bool_value', T.PARAMETER_INTEGER: 'integer_value',
+    T.PARAMETER_DOUBLE: 'double_value', T.PARAMETER_STRING: 'string_value',
+    T.PARAMETER_BYTE_ARRAY: 'byte_array_value', T.PARAMETER_BOOL_ARRAY: 'bool_array_value',
+    T.PARAMETER_INTEGER_ARRAY: 'integer_array_value',
+    T.PARAMETER_DOUBLE_ARRAY: 'double_array_value',
+    T.PARAMETER_STRING_ARRAY: 'string_array_value',
+}
+
+
+def parameter_value(kind, value):
+    """Build a ParameterValue of ROS type ``kind`` holding ``value`` (any type, even 99)."""
+    msg = ParameterValue(type=kind)
+    if kind in _FIELDS:
+        setattr(msg, _FIELDS[kind], value)
+    return msg
+
+
+PARAMETER_REJECTIONS = [
+    # (name, ROS type, value, words the reason must hold): every set the node must refuse,
+    # changing nothing. Used by test/ros/test_parameters.py (node.set_parameters),
+    # test/ros/test_robustness.py (the raw services, set and atomically) and
+    # test/process/test_robustness_process.py (the services of a planner process).
+    ('k_att', T.PARAMETER_DOUBLE, -1.0, ['k_att', '-1', '1/s^2']),
+    ('k_att', T.PARAMETER_DOUBLE, math.nan, ['k_att', 'nan']),
+    ('k_rep', T.PARAMETER_DOUBLE, -math.inf, ['k_rep', 'inf']),
+    ('k_att', T.PARAMETER_DOUBLE, 1e7, ['k_att', '1e+06']),
+    ('k_att', T.PARAMETER_BOOL, True, ['k_att', 'True']),
+    ('k_att', T.PARAMETER_STRING, 'abc', ['k_att', 'abc']),
+    ('k_att', T.PARAMETER_STRING, '5.0', ['k_att', '5.0']),
+    ('k_att', T.PARAMETER_DOUBLE_ARRAY, [5.0], ['k_att', 'array']),
+    ('k_att', T.PARAMETER_NOT_SET, None, []),  # `ros2 param delete`: rclpy's own reason
+    ('step_size', T.PARAMETER_DOUBLE, 0.0, ['step_size', '0.0001']),
+    ('step_size', T.PARAMETER_DOUBLE, 0.5, ['goal_tolerance', 'step_size']),
+    ('safety_margin', T.PARAMETER_DOUBLE, -0.1, ['safety_margin', '-0.1']),
+    ('timeout', T.PARAMETER_DOUBLE, 1e9, ['timeout', '3600']),
+    ('num_candidates', T.PARAMETER_BOOL, True, ['num_candidates', 'True']),
+    ('num_candidates', T.PARAMETER_INTEGER, -360, ['num_candidates', '-360']),
+    ('num_candidates', T.PARAMETER_INTEGER, 3, ['num_candidates', '3', '8']),
+    ('num_candidates', T.PARAMETER_DOUBLE, 2.5, ['num_candidates', '2.5']),
+    ('num_candidates', T.PARAMETER_DOUBLE, 8.5, ['num_candidates', '8.5']),
+    ('max_iterations', T.PARAMETER_INTEGER, 0, ['max_iterations', '0']),
+    ('max_iterations', T.PARAMETER_INTEGER, 10 ** 12, ['max_iterations', '1000000000000']),
+    ('max_iterations', T.PARAMETER_INTEGER, 2 ** 63 - 1, ['max_iterations']),
+    ('max_iterations', T.PARAMETER_DOUBLE, 100.0, ['max_iterations', '100.0']),
+    ('max_iterations', T.PARAMETER_BOOL, True, ['max_iterations', 'True']),
+    ('oscillation_window', T.PARAMETER_INTEGER_ARRAY, [20], ['oscillation_window']),
+    ('method', T.PARAMETER_INTEGER, 1, ['method', '1']),
+    ('method', T.PARAMETER_STRING, '', ['method', 'improved']),
+    ('method', T.PARAMETER_STRING, 'Improved', ['method', 'Improved']),
+    ('method', T.PARAMETER_STRING, 'astar', ['method', 'astar']),
+    ('method', T.PARAMETER_STRING, 'dwa', ['method', 'dwa']),
+    ('shortening', T.PARAMETER_STRING, 'none', ['shortening', 'none']),
+    ('shortening', T.PARAMETER_STRING, 'bogus', ['shortening', 'bogus']),
+    ('shortening', T.PARAMETER_STRING_ARRAY, ['paper'], ['shortening']),
+    ('replan_on_obstacle_change', T.PARAMETER_INTEGER, 1, ['replan_on_obstacle_change']),
+    ('replan_on_obstacle_change', T.PARAMETER_STRING, 'true', ['replan_on_obstacle_change']),
+    ('replan_on_obstacle_change', T.PARAMETER_STRING, 'yes',
+     ['replan_on_obstacle_change', 'yes']),
+    ('start', T.PARAMETER_BOOL_ARRAY, [True, False], ['start', 'bool', 'True']),
+    ('start', T.PARAMETER_BYTE_ARRAY, [b'\x01', b'\x02'], ['start']),
+    ('start', T.PARAMETER_STRING_ARRAY, ['1', '2'], ['start']),
+    ('start', T.PARAMETER_DOUBLE_ARRAY, [1.0], ['start', '1 values']),
+    ('start', T.PARAMETER_DOUBLE_ARRAY, [math.nan, 0.0], ['start', 'nan']),
+    ('start', T.PARAMETER_DOUBLE_ARRAY, [0.0, math.inf], ['start', 'inf']),
+    ('start', T.PARAMETER_DOUBLE_ARRAY, [1e300, 0.0], ['start', '1e+09']),
+    ('start', T.PARAMETER_DOUBLE_ARRAY, [1.0, 2.0, 3.0], ['start', '3 values']),
+    ('start', T.PARAMETER_DOUBLE, 1.0, ['start']),
+    ('static_obstacles', T.PARAMETER_DOUBLE_ARRAY, [1.0, 2.0, -1.0], ['static_obstacles', '-1']),
+    ('static_obstacles', T.PARAMETER_DOUBLE_ARRAY, [1.0, 1.0, math.inf], ['static_obstacles']),
+    ('static_obstacles', T.PARAMETER_DOUBLE_ARRAY, [1.0, 1.0, 1e300],
+     ['static_obstacles', '1e+09']),
+    ('static_obstacles', T.PARAMETER_DOUBLE_ARRAY, [1.0, 2.0, 0.0],
+     ['static_obstacles', 'radius', '0']),
+    ('static_obstacles', T.PARAMETER_DOUBLE_ARRAY, [1.0, 2.0, 3.0, 4.0],
+     ['static_obstacles', '4 values']),
+    ('static_obstacles', T.PARAMETER_DOUBLE_ARRAY, [1.0, 2.0, 0.5, 3.0, 4.0, -1.0],
+     ['static_obstacles', 'obstacle 1', '-1']),
+    ('static_obstacles', T.PARAMETER_BOOL_ARRAY, [True, True, True], ['static_obstacles']),
+    ('world_bounds', T.PARAMETER_DOUBLE_ARRAY, [5.0, 5.0, 0.0, 0.0], ['world_bounds']),
+    ('world_bounds', T.PARAMETER_DOUBLE_ARRAY, [0.0, 0.0, 1.0], ['world_bounds', '3 values']),
+    ('world_bounds', T.PARAMETER_DOUBLE_ARRAY, [0.0, 0.0, math.inf, 1.0], ['world_bounds']),
+    ('goal_tolerance', T.PARAMETER_DOUBLE, 0.05, ['goal_tolerance', 'step_size']),
+    ('frame_id', T.PARAMETER_STRING, 'odom', ['frame_id', 'read-only']),
+    ('frame_id', T.PARAMETER_STRING, '', ['frame_id']),
+    ('no_such_parameter', T.PARAMETER_DOUBLE, 1.0, []),
+]
+
+
+def rejection_id(row):
+    """Return a test id for a row of :data:`PARAMETER_REJECTIONS`."""
+    name, kind, value, _ = row
+    return f'{name}-{kind}-{value!r}'[:60]
+
+
+START_UP_REJECTIONS = {
+    # case: (lines under ros__parameters of a params file, or '-p', words of the one error
+    # line). Used in process by test/ros/test_parameters.py and through the planner
+    # executable by test/process/test_robustness_process.py.
+    'out of range k_att': (['k_att: -1.0'], ['k_att', '-1']),
+    'wrong type string': (['k_att: abc'], ['k_att', 'abc']),
+    'wrong type string for integer': (['num_candidates: many'], ['num_candidates', 'many']),
+    'wrong type double for integer': (['max_iterations: 1.5'], ['max_iterations', '1.5']),
+    'wrong type integer for bool': (['replan_on_obstacle_change: 3'],
+                                    ['replan_on_obstacle_change', '3']),
+    'wrong type integer for string': (['method: 1'], ['method', '1']),
+    'wrong type bools for start': (['start: [true, false]'], ['start', 'bool']),
+    'wrong type mixed list': (['start: [1.0, "a"]'], ['start', 'line 3']),
+    'wrong type list for double': (['k_att: [1.0, 2.0]'], ['k_att', 'array']),
+    'nan': (['k_att: .nan'], ['k_att', 'nan']),
+    'inf': (['k_rep: .inf'], ['k_rep', 'inf']),
+    'out of range timeout': (['timeout: 0.0'], ['timeout', '0.0001']),
+    'out of range num_candidates': (['num_candidates: 2'], ['num_candidates', '8']),
+    'out of range safety_margin': (['safety_margin: -0.1'], ['safety_margin', '-0.1']),
+    'out of range start': (['start: [1.0e+300, 0.0]'], ['start', '1e+09']),
+    'out of range obstacle': (['static_obstacles: [1.0, 1.0, 1.0e+300]'],
+                              ['static_obstacles', '1e+09']),
+    'zero radius': (['static_obstacles: [1.0, 1.0, 0.0]'], ['static_obstacles', 'radius']),
+    'obstacle not a triple': (['static_obstacles: [1.0, 2.0]'], ['static_obstacles']),
+    'cross-field step_size': (['step_size: 0.5'], ['step_size', 'goal_tolerance']),
+    'cross-field tolerance': (['goal_tolerance: 0.01'], ['goal_tolerance', 'step_size']),
+    'cross-field both given': (['step_size: 0.3', 'goal_tolerance: 0.2'],
+                               ['goal_tolerance', 'step_size']),
+    'cross-field bounds': (['world_bounds: [5.0, 5.0, 0.0, 0.0]'], ['world_bounds']),
+    'unknown method': (['method: astar'], ['method', 'astar', 'improved']),
+    'unknown shortening': (['shortening: fastest'], ['shortening', 'fastest', 'paper']),
+    'empty frame': (['frame_id: ""'], ['frame_id']),
+    'bad -p override': ('-p', ['k_att']),
+}
+
+
+def start_up_args(case, folder):
+    """Return the ``--ros-args`` of a case of :data:`START_UP_REJECTIONS` (writes its file)."""
+    lines, _ = START_UP_REJECTIONS[case]
+    if lines == '-p':
+        return ['--params-file', str(PARAMS_FILE), '-p', 'k_att:=-2.0']
+    params = Path(folder) / f'{uuid.uuid4().hex[:8]}.yaml'
+    params.write_text('apf_dwa_planner:\n  ros__parameters:\n' + ''.join(
+        f'    {line}\n' for line in lines), encoding='utf-8')
+    return ['--params-file', str(params)]
+
+
+# ------------------------------------------------------------------------------------------
 # In process
 # ------------------------------------------------------------------------------------------
 
 class NodeHarness:
     """
-    A planner node, a probe node in the same fresh namespace, and the executor of both.
+    A planner node and a :class:`PlannerClient` in one fresh namespace, on one executor.
 
-    The probe subscribes to both paths and the status (into the lists ``raw``,
-    ``optimized``, ``status``) and has publishers of goals, initial poses and markers and a
-    client of the ``plan`` service. A subclass adds what its tests need and ends its
-    constructor with ``self.spin_until(self.discovered, 'discovery')`` (or a stricter
-    condition). The class attributes tune it.
+    Both live in an isolated context and are spun by one executor in the test thread, only
+    inside the client's bounded waits. The lists ``raw``, ``optimized`` and ``status`` are
+    the client's message logs; ``probe`` is the client's node (for extra publishers and
+    subscriptions). A subclass adds what its tests need. The class attributes tune it.
 
     Parameters
     ----------
@@ -296,17 +330,15 @@ class NodeHarness:
     overrides : dict
         Parameter overrides of the planner node, name -> value.
     setup : callable, optional
-        Called with the harness after the probe exists and before the planner node is
+        Called with the harness after the client exists and before the planner node is
         created; its result is kept as ``kept``.
 
     """
 
     DEADLINE = 15.0
     """Longest wait for any one condition in s (normally milliseconds)."""
-    SPIN_STEP = 0.05
-    """Timeout of one ``spin_once`` in s."""
     DEPTH = 100
-    """History depth of the probe's subscriptions and publishers."""
+    """History depth of the client's subscriptions and publishers."""
     LATCHED_MARKERS = True
     """Publish markers transient local (both obstacle subscriptions), else volatile (one)."""
     PREFIX = '/t'
@@ -319,68 +351,53 @@ class NodeHarness:
         rclpy.init(context=self.ctx, domain_id=domain_id)
         self.ns = self.PREFIX + uuid.uuid4().hex[:12]
         self.executor = SingleThreadedExecutor(context=self.ctx)
-        self.probe = rclpy.create_node('probe', context=self.ctx, namespace=self.ns)
-        self.executor.add_node(self.probe)
+        self.client = PlannerClient(self.ctx, namespace=self.ns, node_name='probe',
+                                    executor=self.executor, depth=self.DEPTH,
+                                    latched_obstacles=self.LATCHED_MARKERS)
+        self.probe = self.client.node
         self.kept = setup(self) if setup is not None else None
         params = [Parameter(name, value=value) for name, value in overrides.items()]
         self.node = PlannerNode(context=self.ctx, namespace=self.ns,
                                 parameter_overrides=params)
         self.executor.add_node(self.node)
-        latched = reliable_qos(self.DEPTH, latched=True)
-        volatile = reliable_qos(self.DEPTH, latched=False)
-        self.raw, self.optimized, self.status = [], [], []
-        self.subs = [
-            self.probe.create_subscription(PathMsg, 'raw_path', self.raw.append, latched),
-            self.probe.create_subscription(PathMsg, 'optimized_path', self.optimized.append,
-                                           latched),
-            self.probe.create_subscription(DiagnosticArray, 'planning_status',
-                                           self.status.append, latched),
-        ]
-        self.goal_pub = self.probe.create_publisher(PoseStamped, 'goal_pose', volatile)
-        self.pose_pub = self.probe.create_publisher(PoseWithCovarianceStamped, 'initialpose',
-                                                    volatile)
-        self.marker_pub = self.probe.create_publisher(
-            MarkerArray, 'obstacles', latched if self.LATCHED_MARKERS else volatile)
-        self.plan_client = self.probe.create_client(GetPlan, 'plan')
+        self.raw = self.client.raw_paths
+        self.optimized = self.client.optimized_paths
+        self.status = self.client.statuses
+        self.goal_pub = self.client.goal_publisher
+        self.pose_pub = self.client.start_publisher
+        self.marker_pub = self.client.obstacle_publisher
+        self.plan_client = self.client.plan_client
         self._stamps = stamp_sequence(self.FIRST_STAMP)
-
-    def discovered(self):
-        """Whether the probe's publishers and subscriptions have matched the node's."""
-        return (self.goal_pub.get_subscription_count() >= 1
-                and self.pose_pub.get_subscription_count() >= 1
-                and self.marker_pub.get_subscription_count() >= 1
-                and all(s.get_publisher_count() >= 1 for s in self.subs))
+        assert self.client.wait_for_planner(self.DEADLINE), 'the planner was not discovered'
 
     def close(self):
-        """Destroy both nodes and shut the context down."""
+        """Close the client, destroy the node and shut the context down."""
+        self.client.close()
         self.executor.shutdown()
         self.node.destroy_node()
-        self.probe.destroy_node()
         rclpy.shutdown(context=self.ctx)
 
     def spin_until(self, condition, what='a condition', timeout=None):
         """Spin until ``condition()`` holds; fail after ``timeout`` s (:attr:`DEADLINE`)."""
-        spin_until(self.executor, condition, what,
-                   self.DEADLINE if timeout is None else timeout, self.SPIN_STEP)
+        self.client.spin_until(condition, self.DEADLINE if timeout is None else timeout, what)
 
-    def result_of(self, future, what='a service answer'):
-        """Spin until a future is done; return its result."""
-        self.spin_until(future.done, what)
-        return future.result()
+    def call(self, client, request, what='a service answer'):
+        """Call a service of the planner and wait for the answer; return it."""
+        return self.client.call(client, request, self.DEADLINE, what)
 
     def next_stamp(self):
         """Return a fresh, unique, non-zero stamp."""
         return next(self._stamps)
 
     def send_goal(self, x, y, z=0.0, frame='map', q=None, stamp=None):
-        """Publish a goal (:func:`goal_msg`, a fresh stamp by default); return its stamp."""
+        """Publish a goal (a fresh stamp by default); return its stamp as a Time."""
         stamp = self.next_stamp() if stamp is None else stamp
-        self.goal_pub.publish(goal_msg(x, y, stamp, z=z, frame=frame, q=q))
+        self.client.send_goal(x, y, frame, z=z, orientation=q, stamp=stamp_key(stamp))
         return stamp
 
     def statuses(self, stamp, trigger=None):
         """Return the received statuses with this stamp (and trigger)."""
-        return statuses_for(self.status, stamp, trigger)
+        return self.client.statuses_for(stamp_key(stamp), trigger)
 
     def wait_status(self, stamp, trigger='goal', count=1):
         """Wait for the ``count``-th status with this stamp and trigger; return it."""
@@ -422,19 +439,6 @@ def harness_factory(make):
 # Child processes
 # ------------------------------------------------------------------------------------------
 
-def planner_command():
-    """
-    Return the command line that starts the planner's ``main``.
-
-    The console script ``planner`` next to this interpreter (the venv's bin) when it is
-    there; else (the package only on ``PYTHONPATH``) ``python -m apf_dwa_planner.node``.
-    """
-    script = shutil.which('planner', path=os.path.dirname(sys.executable))
-    if script is not None:
-        return [script]
-    return [sys.executable, '-m', 'apf_dwa_planner.node']
-
-
 def other_domain(session=None):
     """Return a random ROS domain in 1..101 other than ``session`` (default: this run's)."""
     session = int(os.environ['ROS_DOMAIN_ID']) if session is None else session
@@ -443,14 +447,52 @@ def other_domain(session=None):
 
 def probe_in(domain):
     """
-    Give a :class:`ProcessProbe` in the ROS domain of the fixture ``domain``; close it after.
+    Give a :class:`PlannerClient` in the ROS domain of the fixture ``domain``; close it after.
 
     The body of the ``probe`` fixture of the process tests, which declare both fixtures as
     ``domain = pytest.fixture(scope='module', name='domain')(other_domain)`` and
-    ``probe = pytest.fixture(name='probe')(probe_in)``.
+    ``probe = pytest.fixture(name='probe')(probe_in)``. Start it with :func:`watch`.
     """
-    with ProcessProbe(domain) as probe:
+    name = 'process_probe_' + uuid.uuid4().hex[:8]
+    with PlannerClient(domain=domain, node_name=name) as probe:
         yield probe
+
+
+def watch(client, proc):
+    """Let ``client`` watch the planner process ``proc`` and wait until it is discovered."""
+    client.process = proc
+    assert client.wait_for_planner(STARTUP_TIMEOUT), f'the planner did not come up:\n' \
+        f'{proc.output()}'
+
+
+class PlannerProcess(client.PlannerProcess):
+    """
+    The client's :class:`~apf_dwa_planner.ros.client.PlannerProcess` as the tests start it.
+
+    Parameters
+    ----------
+    workdir : pathlib.Path
+        Working folder of the child and of its output files.
+    domain : int
+        ``ROS_DOMAIN_ID`` of the child.
+    *ros_args : str
+        Arguments after ``--ros-args``.
+
+    """
+
+    def __init__(self, workdir, domain, *ros_args):
+        super().__init__(*ros_args, domain=domain, workdir=workdir)
+
+    def finish(self, signum=signal.SIGINT):
+        """Send ``signum``, wait for the exit; return the exit code and the output."""
+        return self.stop(signum, EXIT_TIMEOUT)
+
+    def interrupt(self, signum=signal.SIGINT):
+        """:meth:`finish`; check exit code 0 and no traceback; return the output."""
+        code, text = self.finish(signum)
+        assert code == 0, text
+        assert 'Traceback' not in text, text
+        return text
 
 
 def cpu_seconds(pid):
@@ -477,192 +519,3 @@ def run_client(script, domain, timeout):
     """Run a Python client script in ``domain``; return the completed process (text output)."""
     return subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
                           env=dict(os.environ, ROS_DOMAIN_ID=str(domain)), timeout=timeout)
-
-
-class PlannerProcess:
-    """
-    The planner as a child process in ``domain``, its stdout and stderr in files.
-
-    A context manager: leaving it kills the child if it still runs (a test failed before
-    it ended the child).
-
-    Parameters
-    ----------
-    workdir : pathlib.Path
-        Working folder of the child, also for the output files (uniquely named).
-    domain : int
-        ``ROS_DOMAIN_ID`` of the child.
-    *ros_args : str
-        Arguments after ``--ros-args``.
-
-    """
-
-    def __init__(self, workdir, domain, *ros_args):
-        env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONUNBUFFERED='1',
-                   RCUTILS_COLORIZED_OUTPUT='0')
-        tag = uuid.uuid4().hex[:8]
-        self.out, self.err = workdir / f'stdout-{tag}.txt', workdir / f'stderr-{tag}.txt'
-        with open(self.out, 'wb') as stdout, open(self.err, 'wb') as stderr:
-            self.proc = subprocess.Popen(planner_command() + ['--ros-args', *ros_args],
-                                         env=env, stdout=stdout, stderr=stderr,
-                                         cwd=str(workdir))
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc_info):
-        self.stop()
-
-    @property
-    def pid(self):
-        """Process id of the child."""
-        return self.proc.pid
-
-    def poll(self):
-        """Return the exit code, or None while the child runs."""
-        return self.proc.poll()
-
-    def wait(self, timeout):
-        """Wait at most ``timeout`` s for the child to exit; return its exit code."""
-        return self.proc.wait(timeout=timeout)
-
-    def output(self):
-        """Return everything the child wrote so far (stdout, then stderr)."""
-        return ''.join(p.read_text(encoding='utf-8', errors='replace')
-                       for p in (self.out, self.err))
-
-    def stop(self):
-        """Make sure the child is gone."""
-        if self.proc.poll() is None:
-            self.proc.kill()
-            self.proc.wait(timeout=EXIT_TIMEOUT)
-
-    def finish(self, signum=signal.SIGINT):
-        """Send ``signum``, wait for the exit; return the exit code and the output."""
-        self.proc.send_signal(signum)
-        code = self.proc.wait(timeout=EXIT_TIMEOUT)
-        return code, self.output()
-
-    def interrupt(self, signum=signal.SIGINT):
-        """:meth:`finish`; check exit code 0 and no traceback; return the output."""
-        code, text = self.finish(signum)
-        assert code == 0, text
-        assert 'Traceback' not in text, text
-        return text
-
-
-class ProcessProbe:
-    """
-    A probe node with the planner's inputs, outputs and services, in its own context.
-
-    Receives both paths (``raw``, ``optimized``) and the statuses (``status``, and in
-    ``arrival`` the monotonic time of the first status of each stamp); publishes goals and
-    (latched) markers; has clients of ``plan`` and of the planner's parameter services.
-
-    Parameters
-    ----------
-    domain : int
-        ROS domain of the planner process.
-
-    """
-
-    DEPTH = 1000
-    """History depth of the subscriptions and publishers."""
-    SPIN_STEP = 0.01
-    """Timeout of one ``spin_once`` in s."""
-
-    def __init__(self, domain):
-        latched = reliable_qos(self.DEPTH, latched=True)
-        self.ctx = Context()
-        rclpy.init(context=self.ctx, domain_id=domain)
-        self.node = rclpy.create_node('process_probe_' + uuid.uuid4().hex[:8],
-                                      context=self.ctx)
-        self.executor = SingleThreadedExecutor(context=self.ctx)
-        self.executor.add_node(self.node)
-        self.raw, self.optimized, self.status = [], [], []
-        self.arrival = {}  # stamp (sec, nanosec) -> monotonic time of its first status
-        self.path_subs = [
-            self.node.create_subscription(PathMsg, 'raw_path', self.raw.append, latched),
-            self.node.create_subscription(PathMsg, 'optimized_path', self.optimized.append,
-                                          latched)]
-        self.node.create_subscription(DiagnosticArray, 'planning_status', self._on_status,
-                                      latched)
-        self.goal_pub = self.node.create_publisher(PoseStamped, 'goal_pose',
-                                                   reliable_qos(self.DEPTH, latched=False))
-        self.marker_pub = self.node.create_publisher(MarkerArray, 'obstacles', latched)
-        self.plan_client = self.node.create_client(GetPlan, 'plan')
-        self.set_client = self.node.create_client(SetParameters,
-                                                  'apf_dwa_planner/set_parameters')
-        self.get_client = self.node.create_client(GetParameters,
-                                                  'apf_dwa_planner/get_parameters')
-        self._stamps = stamp_sequence(101, nanosec=7)
-
-    def _on_status(self, msg):
-        self.status.append(msg)
-        key = (msg.header.stamp.sec, msg.header.stamp.nanosec)
-        self.arrival.setdefault(key, time.monotonic())
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc_info):
-        self.close()
-
-    def close(self):
-        """Destroy the node and shut the context down."""
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.ctx)
-
-    def spin_until(self, condition, what, timeout=ANSWER_TIMEOUT, proc=None):
-        """Spin until ``condition()``; fail on the deadline or when the child ``proc`` died."""
-        spin_until(self.executor, condition, what, timeout, self.SPIN_STEP, proc)
-
-    def wait_ready(self, proc):
-        """Wait until the child's subscriptions and services are discovered."""
-        self.spin_until(lambda: self.goal_pub.get_subscription_count() >= 1
-                        and self.marker_pub.get_subscription_count() >= 1
-                        and self.plan_client.service_is_ready()
-                        and self.set_client.service_is_ready()
-                        and self.get_client.service_is_ready(),
-                        'the planner to start', STARTUP_TIMEOUT, proc)
-
-    def call(self, client, request, what, proc):
-        """Call a service of the child; return the answer."""
-        future = client.call_async(request)
-        self.spin_until(future.done, what, proc=proc)
-        return future.result()
-
-    def send_goal(self, x, y, stamp=None):
-        """Publish a goal in ``map`` (a fresh stamp by default); return the stamp."""
-        stamp = next(self._stamps) if stamp is None else stamp
-        self.goal_pub.publish(goal_msg(x, y, stamp))
-        return stamp
-
-    def publish_obstacles(self, circles, ns='o'):
-        """Publish the whole obstacle state: DELETEALL, then one marker per row (x, y, r)."""
-        self.marker_pub.publish(obstacles_to_markers(circles, 'map', ns=ns))
-
-    def statuses(self, stamp, trigger=None):
-        """Return the statuses received with this stamp (and trigger)."""
-        return statuses_for(self.status, stamp, trigger)
-
-    def barrier(self, proc):
-        """Call ``plan`` (start == goal) and wait for its status: all before it are in."""
-        request = plan_request((0.0, 0.0), next(self._stamps))
-        self.call(self.plan_client, request, 'the plan service', proc)
-        self.spin_until(lambda: self.statuses(request.goal.header.stamp, 'service'),
-                        'the service status', proc=proc)
-
-    def answer(self, stamp):
-        """Return the latest goal or replan status with this stamp and its paths."""
-        mine = [s for s in self.statuses(stamp)
-                if status_values(s).get('trigger') in ('goal', 'replan')]
-        if not mine:
-            return None, None, None
-        index = len(mine) - 1
-        raws = [p for p in self.raw if p.header.stamp == stamp]
-        optimized = [p for p in self.optimized if p.header.stamp == stamp]
-        if len(raws) <= index or len(optimized) <= index:
-            return mine[-1], None, None
-        return mine[-1], raws[index], optimized[index]

@@ -17,7 +17,7 @@ from apf_dwa_planner.core.forces import repulsive_force
 from apf_dwa_planner.core.forces import repulsive_potential
 from apf_dwa_planner.core.forces import resultant_force
 import apf_dwa_planner.core.planner as planner
-from apf_dwa_planner.core.scenes import BUILTIN_SCENES
+from apf_dwa_planner.tools.scenes import BUILTIN_SCENES
 import numpy as np
 import pytest
 

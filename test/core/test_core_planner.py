@@ -14,7 +14,7 @@ from apf_dwa_planner.core import PlannerConfig
 from apf_dwa_planner.core import PlanResult
 from apf_dwa_planner.core import PlanStatus
 from apf_dwa_planner.core.geometry import segments_clear
-from apf_dwa_planner.core.scenes import BUILTIN_SCENES
+from apf_dwa_planner.tools.scenes import BUILTIN_SCENES
 import numpy as np
 import pytest
 

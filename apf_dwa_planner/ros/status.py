@@ -1,0 +1,205 @@
+"""
+The ``planning_status`` message: built by the node, read by the client.
+
+One ``diagnostic_msgs/DiagnosticArray`` holding one ``DiagnosticStatus`` per answer (goal,
+replan or service call); its keys and the result codes are described once, in
+``apf_dwa_msgs_notes/README.md`` (section ``planning_status``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import cast, Dict, List, Literal, Sequence, Tuple
+
+from apf_dwa_planner.core import PlanResult
+from apf_dwa_planner.core import PlanStatus
+from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticStatus
+from diagnostic_msgs.msg import KeyValue
+from std_msgs.msg import Header
+
+STATUS_NAME = 'apf_dwa_planner'
+"""``DiagnosticStatus.name`` of every status."""
+
+ResultCode = Literal['SUCCESS', 'INVALID_GOAL', 'FRAME_MISMATCH', 'START_OCCUPIED',
+                     'GOAL_OCCUPIED', 'OUT_OF_BOUNDS', 'NO_VALID_PATH', 'TIMEOUT']
+"""A value of the ``result`` key."""
+
+RESULT_CODES: Tuple[ResultCode, ...] = (
+    'SUCCESS', 'INVALID_GOAL', 'FRAME_MISMATCH', 'START_OCCUPIED', 'GOAL_OCCUPIED',
+    'OUT_OF_BOUNDS', 'NO_VALID_PATH', 'TIMEOUT')
+"""Every value of the ``result`` key."""
+
+Trigger = Literal['goal', 'replan', 'service']
+"""A value of the ``trigger`` key: what the answer is for."""
+
+KeyValues = Sequence[Tuple[str, str]]
+
+
+def status_array(header: Header, ok: bool, result: str, message: str,
+                 values: KeyValues, name: str = STATUS_NAME,
+                 hardware_id: str = '') -> DiagnosticArray:
+    """
+    Build the ``planning_status`` message: one ``DiagnosticStatus`` in an array.
+
+    Parameters
+    ----------
+    header : std_msgs.msg.Header
+        Header of the array (the goal's stamp, the planning frame).
+    ok : bool
+        Level ``OK`` when true, ``ERROR`` otherwise.
+    result : str
+        The result code (``SUCCESS``, ``GOAL_OCCUPIED``, ...), stored under key ``result``.
+    message : str
+        Human-readable reason.
+    values : sequence of (str, str)
+        Further key/value pairs, after ``result``.
+    name : str
+        ``DiagnosticStatus.name``.
+    hardware_id : str
+        ``DiagnosticStatus.hardware_id``.
+
+    Returns
+    -------
+    diagnostic_msgs.msg.DiagnosticArray
+        The array with exactly one status.
+
+    """
+    status = DiagnosticStatus(
+        level=DiagnosticStatus.OK if ok else DiagnosticStatus.ERROR,
+        name=name, message=message, hardware_id=hardware_id)
+    status.values = [KeyValue(key='result', value=result)] + [
+        KeyValue(key=str(k), value=str(v)) for k, v in values]
+    return DiagnosticArray(header=header, status=[status])
+
+
+def status_values(msg: DiagnosticArray) -> Dict[str, str]:
+    """
+    Key/value pairs of the first status of a ``planning_status`` array.
+
+    Parameters
+    ----------
+    msg : diagnostic_msgs.msg.DiagnosticArray
+        A ``planning_status`` message.
+
+    Returns
+    -------
+    dict of str to str
+        Empty when the array holds no status.
+
+    """
+    if not msg.status:
+        return {}
+    return {kv.key: kv.value for kv in msg.status[0].values}
+
+
+def result_code(result: PlanResult) -> ResultCode:
+    """
+    Return the ``result`` code of a core result.
+
+    Parameters
+    ----------
+    result : PlanResult
+        What :func:`apf_dwa_planner.core.plan` returned.
+
+    Returns
+    -------
+    str
+        The core's status, except ``INVALID_INPUT``, which the node reports as
+        ``INVALID_GOAL`` (the request was invalid).
+
+    """
+    if result.status is PlanStatus.INVALID_INPUT:
+        return 'INVALID_GOAL'
+    return cast(ResultCode, str(result.status))
+
+
+def format_length(value: float) -> str:
+    """Format a length in m for a status value (``nan`` when undefined)."""
+    return 'nan' if not math.isfinite(value) else f'{value:.4f}'
+
+
+def format_point(xy: Sequence[float]) -> str:
+    """Format a point for a status value or a log line."""
+    return f'({xy[0]:.3f}, {xy[1]:.3f})'
+
+
+def result_status(header: Header, result: PlanResult, note: str, trigger: Trigger,
+                  start: Sequence[float], goal: Sequence[float],
+                  obstacles: int) -> Tuple[DiagnosticArray, str]:
+    """
+    Build the status of a plan.
+
+    Parameters
+    ----------
+    header : std_msgs.msg.Header
+        The answer's header (planning frame, the request's stamp).
+    result : PlanResult
+        The core's result.
+    note : str
+        Remarks about the request (empty frame, quaternion), appended to the message.
+    trigger : str
+        ``'goal'``, ``'replan'`` or ``'service'``.
+    start, goal : sequence of float
+        The ``(x, y)`` planned between, in m.
+    obstacles : int
+        Number of circles planned around.
+
+    Returns
+    -------
+    msg : diagnostic_msgs.msg.DiagnosticArray
+        The status.
+    line : str
+        The log line, for example ``goal SUCCESS in 1.2 ms: reached the goal ...``.
+
+    """
+    code = result_code(result)
+    message = result.message + (f' ({note})' if note else '')
+    ms = 1000.0 * result.planning_time
+    values: List[Tuple[str, str]] = [
+        ('raw_length', format_length(result.raw_length)),
+        ('optimized_length', format_length(result.optimized_length)),
+        ('planning_time_ms', f'{ms:.3f}'),
+        ('iterations', str(result.iterations)),
+        ('escapes', str(result.num_escapes)),
+        ('method', result.method),
+        ('trigger', trigger),
+        ('start', format_point(start)),
+        ('goal', format_point(goal)),
+        ('obstacles', str(obstacles)),
+    ]
+    msg = status_array(header, result.success, code, message, values)
+    return msg, f'{trigger} {code} in {ms:.1f} ms: {message}'
+
+
+def refusal_status(header: Header, code: ResultCode, reason: str, method: str,
+                   trigger: Trigger) -> Tuple[DiagnosticArray, str]:
+    """
+    Build the status of a request refused before planning.
+
+    Parameters
+    ----------
+    header : std_msgs.msg.Header
+        The answer's header.
+    code : str
+        ``'INVALID_GOAL'`` or ``'FRAME_MISMATCH'``.
+    reason : str
+        Why, naming the values.
+    method : str
+        The planning method in force.
+    trigger : str
+        ``'goal'`` or ``'service'``.
+
+    Returns
+    -------
+    msg : diagnostic_msgs.msg.DiagnosticArray
+        The status (lengths ``nan``, no ``start``, ``goal`` or ``obstacles`` keys).
+    line : str
+        The log line, for example ``goal FRAME_MISMATCH: goal is in frame 'odom' ...``.
+
+    """
+    values = [('raw_length', 'nan'), ('optimized_length', 'nan'),
+              ('planning_time_ms', '0.000'), ('iterations', '0'), ('escapes', '0'),
+              ('method', method), ('trigger', trigger)]
+    msg = status_array(header, False, code, f'{trigger} refused: {reason}', values)
+    return msg, f'{trigger} {code}: {reason}'

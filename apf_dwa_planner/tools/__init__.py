@@ -1,0 +1,21 @@
+"""
+The tools layer: everything a user or a developer runs around the planner, but not the planner.
+
+* :mod:`~apf_dwa_planner.tools.cli`: ``apf-dwa-plan``, one scene planned offline (no ROS).
+* :mod:`~apf_dwa_planner.tools.demo`: ``make demo``, the built-in scenes through the ROS node,
+  with :mod:`~apf_dwa_planner.tools.demo_session` (the ROS side) and
+  :mod:`~apf_dwa_planner.tools.demo_report` (comparison with the core, table, pictures).
+* :mod:`~apf_dwa_planner.tools.plotting`: paper-style pictures of plans.
+* :mod:`~apf_dwa_planner.tools.scene_io`: scene files (YAML, JSON) and the one validation of
+  planner parameter overrides (:func:`~apf_dwa_planner.tools.scene_io.planner_config`).
+* :mod:`~apf_dwa_planner.tools.scenes`, :mod:`~apf_dwa_planner.tools.reference` (with
+  :mod:`~apf_dwa_planner.tools.tangents`): evaluation fixtures, the built-in and seeded
+  scenes and the exact shortest path the benchmarks measure against.
+* :mod:`~apf_dwa_planner.tools.paramdoc`: ``config/planner.yaml`` and the README's
+  parameter table, generated from the parameter schema.
+
+The layer imports :mod:`apf_dwa_planner.core`, the one ROS client
+(:mod:`apf_dwa_planner.ros.client`) and the parameter schema of
+:mod:`apf_dwa_planner.ros.parameters`, nothing else of the node; only the demo's ROS side and
+the client import rclpy.
+"""
