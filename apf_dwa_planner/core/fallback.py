@@ -93,6 +93,17 @@ class Grid:
         """Return the centre of a cell as ``x + 1j * y``."""
         return complex(self.xs[col], self.ys[row])
 
+    def indices(self, points: npt.NDArray[np.complex128]
+                ) -> Tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]:
+        """Rows and columns of the centres closest to many points (clipped to the grid)."""
+        def nearest(values: FloatArray, axis: FloatArray) -> npt.NDArray[np.intp]:
+            if len(axis) == 1:
+                return np.zeros(len(values), dtype=np.intp)
+            spacing = (axis[-1] - axis[0]) / (len(axis) - 1)
+            return np.clip(np.rint((values - axis[0]) / spacing), 0,
+                           len(axis) - 1).astype(np.intp)
+        return nearest(points.imag, self.ys), nearest(points.real, self.xs)
+
 
 def _steps(free: BoolArray) -> npt.NDArray[np.intp]:
     """Flat-index offsets of the 8 neighbours in a grid framed by one blocked cell."""
@@ -112,14 +123,102 @@ def _flat(cells: List[Tuple[int, int]], cols: int) -> npt.NDArray[np.intp]:
     return np.array([(r + 1) * (cols + 2) + (c + 1) for r, c in cells], dtype=np.intp)
 
 
+def _distinct(cells: npt.NDArray[np.intp], stamp: npt.NDArray[np.intp]
+              ) -> npt.NDArray[np.intp]:
+    """
+    Return ``cells`` without repeats, in linear time (no sort).
+
+    ``stamp`` is scratch space of the grid's size: every occurrence writes its position
+    into its cell's entry, one of the writes to each entry stays, and the one occurrence
+    that finds its own position there is kept (whichever write stayed).
+    """
+    order = np.arange(len(cells))
+    stamp[cells] = order
+    return cells[stamp[cells] == order]
+
+
+class Flood:
+    """
+    Breadth-first waves over ``free`` cells from ``sources``, grown on demand.
+
+    The flood keeps its frontier as cell indices, so its work grows with the cells it
+    reaches, not with the grid, and it can be grown further later. With ``octagonal`` every
+    second wave moves along the rows and columns only: the wave count then follows the
+    octagonal metric, within 6 % of the Euclidean distance in cells (a diagonal of k cells
+    takes 4k/3 waves), instead of the chessboard metric of plain 8-connected waves (off by
+    up to 41 %).
+
+    Parameters
+    ----------
+    free : ndarray of bool, shape (R, C)
+        Cells that may be entered.
+    sources : list of (int, int)
+        Start cells (entered whether free or not), wave 0.
+    octagonal : bool
+        Alternate 8- and 4-connected waves (the first wave is 8-connected).
+
+    """
+
+    def __init__(self, free: BoolArray, sources: List[Tuple[int, int]],
+                 octagonal: bool = False) -> None:
+        self.rows, self.cols = free.shape
+        framed = _framed(free)
+        self._steps = _steps(framed)
+        self._straight = self._steps[[1, 3, 4, 6]] if octagonal else self._steps
+        self._allowed = framed.reshape(-1)
+        self._dist = np.full(framed.size, -1, dtype=np.int32)
+        self._stamp = np.zeros(framed.size, dtype=np.intp)
+        self._frontier = np.unique(_flat(sources, self.cols))
+        self._dist[self._frontier] = 0
+        self.wave = 0
+
+    @property
+    def waves(self) -> npt.NDArray[np.int32]:
+        """Waves at every cell, shape (R, C); -1 where not reached (yet)."""
+        return self._dist.reshape(self.rows + 2, self.cols + 2)[1:-1, 1:-1]
+
+    @property
+    def exhausted(self) -> bool:
+        """Whether every cell that the sources can reach has been reached."""
+        return len(self._frontier) == 0
+
+    def flat(self, rows: npt.NDArray[np.intp], cols: npt.NDArray[np.intp]
+             ) -> npt.NDArray[np.int32]:
+        """Waves at cells given by rows and columns (-1 where not reached)."""
+        return self._dist[(rows + 1) * (self.cols + 2) + cols + 1]
+
+    def grow(self, targets: Optional[List[Tuple[int, int]]] = None,
+             until: Optional[int] = None,
+             deadline: Optional[Callable[[], None]] = None) -> None:
+        """
+        Grow until a target is reached, wave ``until`` is done, or nothing is left.
+
+        ``deadline`` is called every 16 waves and raises to stop.
+        """
+        goal = _flat(targets, self.cols) if targets else None
+        dist, allowed, stamp = self._dist, self._allowed, self._stamp
+        frontier = self._frontier
+        while len(frontier):
+            if goal is not None and (dist[goal] >= 0).any():
+                break
+            if until is not None and self.wave >= until:
+                break
+            self.wave += 1
+            if deadline is not None and self.wave % 16 == 0:
+                deadline()
+            moves = self._straight if self.wave % 2 == 0 else self._steps
+            ahead = (frontier[:, None] + moves[None, :]).reshape(-1)
+            frontier = _distinct(ahead[allowed[ahead] & (dist[ahead] < 0)], stamp)
+            dist[frontier] = self.wave
+            self._frontier = frontier
+
+
 def wavefront(free: BoolArray, sources: List[Tuple[int, int]],
               targets: Optional[List[Tuple[int, int]]] = None,
-              deadline: Optional[Callable[[], None]] = None) -> npt.NDArray[np.int32]:
+              deadline: Optional[Callable[[], None]] = None,
+              octagonal: bool = False) -> npt.NDArray[np.int32]:
     """
-    Breadth-first distances (in 8-connected moves) from ``sources`` over ``free`` cells.
-
-    The search keeps its frontier as cell indices, so its work grows with the cells it
-    reaches, not with the grid.
+    Breadth-first waves from ``sources`` over ``free`` cells (a whole :class:`Flood`).
 
     Parameters
     ----------
@@ -131,33 +230,18 @@ def wavefront(free: BoolArray, sources: List[Tuple[int, int]],
         Stop as soon as one of these cells is reached.
     deadline : callable, optional
         Called every few waves; raises to stop the search.
+    octagonal : bool
+        See :class:`Flood`.
 
     Returns
     -------
     ndarray of int32, shape (R, C)
-        Moves from the nearest source; -1 where not reached.
+        Waves from the nearest source; -1 where not reached.
 
     """
-    rows, cols = free.shape
-    grid = _framed(free)
-    steps = _steps(grid)
-    dist = np.full(grid.size, -1, dtype=np.int32)
-    frontier = np.unique(_flat(sources, cols))
-    dist[frontier] = 0
-    goal = _flat(targets, cols) if targets else None
-    allowed = grid.reshape(-1)
-    wave = 0
-    while len(frontier):
-        if goal is not None and (dist[goal] >= 0).any():
-            break
-        wave += 1
-        if deadline is not None and wave % 16 == 0:
-            deadline()
-        ahead = (frontier[:, None] + steps[None, :]).reshape(-1)
-        ahead = ahead[allowed[ahead] & (dist[ahead] < 0)]
-        frontier = np.unique(ahead)
-        dist[frontier] = wave
-    return dist.reshape(rows + 2, cols + 2)[1:-1, 1:-1]
+    flood = Flood(free, sources, octagonal)
+    flood.grow(targets, deadline=deadline)
+    return flood.waves
 
 
 def connected(free: BoolArray, a: Tuple[int, int], b: Tuple[int, int],
@@ -187,6 +271,7 @@ def connected(free: BoolArray, a: Tuple[int, int], b: Tuple[int, int],
     grid = _framed(free).reshape(-1)
     steps = _steps(_framed(free))
     side = np.zeros(grid.size, dtype=np.int8)             # 1: reached from a, 2: from b
+    stamp = np.zeros(grid.size, dtype=np.intp)
     fronts = [np.unique(_flat([a], cols)), np.unique(_flat([b], cols))]
     side[fronts[0]] = 1
     if side[fronts[1][0]] == 1:
@@ -203,7 +288,7 @@ def connected(free: BoolArray, a: Tuple[int, int], b: Tuple[int, int],
         ahead = ahead[grid[ahead]]
         if (side[ahead] == other).any():
             return True
-        fronts[k] = np.unique(ahead[side[ahead] == 0])
+        fronts[k] = _distinct(ahead[side[ahead] == 0], stamp)
         side[fronts[k]] = mine
     return False
 

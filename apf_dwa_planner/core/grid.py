@@ -502,37 +502,56 @@ class GridField:
                    + self._origin)
         return centres, np.full(len(centres), self.disc_radius)
 
-    def _certified(self, starts: ComplexArray, ends: ComplexArray, margin: float) -> BoolArray:
+    def _samples(self, starts: ComplexArray, ends: ComplexArray, spacing: float
+                 ) -> Tuple[ComplexArray, FloatArray, FloatArray, npt.NDArray[np.intp],
+                            npt.NDArray[np.intp], FloatArray]:
         """
-        Segments that keep ``margin`` from the map's discs by the distance field alone.
+        Sample segments at most ``spacing`` apart, both ends included.
 
-        Each segment is sampled at most a cell apart; a segment every sample of which has a
-        lower bound of at least the margin plus half the spacing is clear.
+        Returns the samples, their lower and upper clearance bounds (m), the index of each
+        segment's first sample, its number of samples, and its actual spacing (m).
         """
         lengths = np.abs(ends - starts)
-        counts = np.ceil(lengths / self.h).astype(np.intp) + 1
+        counts = np.ceil(lengths / spacing).astype(np.intp) + 1
+        first = np.cumsum(counts) - counts
         owner = np.repeat(np.arange(len(starts)), counts)
-        offsets = np.arange(len(owner)) - np.repeat(np.cumsum(counts) - counts, counts)
+        offsets = np.arange(len(owner)) - np.repeat(first, counts)
         share = offsets / np.repeat(counts - 1, counts).clip(min=1)
         samples = starts[owner] + (ends - starts)[owner] * share
-        lower, _ = self.clearance_bounds(samples)
-        worst = np.minimum.reduceat(lower, np.cumsum(counts) - counts)
-        spacing = lengths / np.maximum(counts - 1, 1)
-        return np.asarray(worst - 0.5 * spacing >= margin, dtype=bool)
+        lower, upper = self.clearance_bounds(samples)
+        return samples, lower, upper, first, counts, lengths / np.maximum(counts - 1, 1)
 
     def segments_clear_map(self, starts: ComplexArray, ends: ComplexArray, margin: float
                            ) -> BoolArray:
         """
         Run the rectangle test of every segment against the map's discs (not the circles).
 
-        Certified by the distance field where it can be; the others against the discs in
-        their bounding box (:func:`~apf_dwa_planner.core.geometry.fan_clear`).
+        The distance field settles most segments on samples: a segment is clear when every
+        sample's lower bound is at least the margin plus half the spacing (the clearance is
+        1-Lipschitz along it), blocked when a sample's upper bound (its exact distance to
+        one disc) is below the margin. Samples ``margin`` apart (at least a cell) come first,
+        then a cell apart for the segments left open. What is still open is tested exactly
+        (:func:`~apf_dwa_planner.core.geometry.fan_clear`) against the discs near its weak
+        samples, the only ones that can come within the margin of it.
         """
-        clear = self._certified(starts, ends, margin)
-        for k in np.flatnonzero(~clear).tolist():
-            pair = np.array([starts[k], ends[k]])
-            centres, radii = self.discs_in_box(pair, margin)
-            clear[k] = bool(fan_clear(complex(starts[k]), pair[1:], centres, radii,
+        clear = np.zeros(len(starts), dtype=bool)
+        open_ = np.arange(len(starts))
+        for spacing in ((max(margin, self.h), self.h) if margin > self.h else (self.h,)):
+            samples, lower, upper, first, counts, gaps = self._samples(
+                starts[open_], ends[open_], spacing)
+            sure = np.minimum.reduceat(lower, first) - 0.5 * gaps >= margin
+            blocked = np.minimum.reduceat(upper, first) < margin
+            clear[open_[sure]] = True
+            keep = ~(sure | blocked)
+            open_, first, counts, gaps = open_[keep], first[keep], counts[keep], gaps[keep]
+            if len(open_) == 0:
+                return clear
+        for k, at, count, gap in zip(open_.tolist(), first.tolist(), counts.tolist(),
+                                     gaps.tolist()):
+            part = slice(at, at + count)
+            weak = samples[part][lower[part] - 0.5 * gap < margin]
+            centres, radii = self.discs_in_box(weak, margin + gap)
+            clear[k] = bool(fan_clear(complex(starts[k]), np.array([ends[k]]), centres, radii,
                                       margin)[0])
         return clear
 
@@ -558,13 +577,32 @@ class GridField:
 
     def grid_clearance(self, xs: FloatArray, ys: FloatArray, cap: float
                        ) -> Tuple[FloatArray, FloatArray]:
-        """Lower and upper bounds of the clearance at grid points, for the fallback (m)."""
-        points = (xs[None, :] + 1j * ys[:, None]).reshape(-1)
-        lower, upper = self.clearance_bounds(points)
-        circles = self.circles.grid_clearance(xs, ys, cap).reshape(-1)
+        """
+        Lower and upper bounds of the clearance at grid points, for the fallback (m).
+
+        For a map without yaw the lattice's rows and columns fall on rows and columns of
+        cells, so the bounds of :meth:`clearance_bounds` are gathered row by column.
+        """
         shape = (len(ys), len(xs))
-        return (np.minimum(lower, circles).reshape(shape),
-                np.minimum(np.minimum(upper, circles), cap).reshape(shape))
+        if self._to_map == 1.0:
+            h = self.h
+            rows, cols = self._occupied.shape
+            mx, my = xs - self._origin.real, ys - self._origin.imag
+            col = np.clip(np.floor(mx / h).astype(np.intp) + 1, 0, cols - 1)
+            row = np.clip(np.floor(my / h).astype(np.intp) + 1, 0, rows - 1)
+            dx, dy = mx - (col - 0.5) * h, my - (row - 0.5) * h
+            lower = (self._distance[np.ix_(row, col)]
+                     - np.hypot(dx[None, :], dy[:, None]) - self.disc_radius)
+            near_x = (self._nearest_col[np.ix_(row, col)] - 0.5) * h - mx[None, :]
+            near_y = (self._nearest_row[np.ix_(row, col)] - 0.5) * h - my[:, None]
+            upper = np.hypot(near_x, near_y) - self.disc_radius
+        else:
+            points = (xs[None, :] + 1j * ys[:, None]).reshape(-1)
+            flat_lower, flat_upper = self.clearance_bounds(points)
+            lower, upper = flat_lower.reshape(shape), flat_upper.reshape(shape)
+        circles = self.circles.grid_clearance(xs, ys, cap)
+        return (np.minimum(lower, circles).astype(np.float64),
+                np.minimum(np.minimum(upper, circles), cap).astype(np.float64))
 
     def shortcut_tester(self, margin: float) -> 'GridShortcuts':
         """Return the shortening's tester for this map and its circles."""

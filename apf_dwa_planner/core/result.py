@@ -44,6 +44,9 @@ Side = Literal['left', 'right', '']
 Fallback = Literal['', 'bug2', 'grid']
 """The fallback a plan was in (empty: none)."""
 
+Route = Literal['boundary', 'navigation']
+"""How an escape moved: round the obstacles, or down a map's navigation function."""
+
 
 @dataclass(frozen=True)
 class Escape:
@@ -71,6 +74,10 @@ class Escape:
     fallback : str
         Empty, or the fallback the plan was in when this escape ended: ``'bug2'`` (plain
         Bug2 after APF went back) or ``'grid'`` (the grid path of the fallback module).
+    route : str
+        ``'boundary'``: the escape followed the boundary of the obstacles (circles, see
+        :mod:`~apf_dwa_planner.core.boundary`); ``'navigation'``: it walked down the
+        navigation function of a map (see :mod:`~apf_dwa_planner.core.navigation`).
 
     """
 
@@ -82,6 +89,7 @@ class Escape:
     side: Side = ''
     hit_index: int = -1
     fallback: Fallback = ''
+    route: Route = 'boundary'
 
     def __post_init__(self) -> None:
         object.__setattr__(self, 'reason', MinimumReason(self.reason))

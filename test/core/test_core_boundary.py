@@ -1,5 +1,5 @@
 """
-The boundary-following escape along real plans (apf_dwa_planner.core.planner, issue 8).
+The boundary-following escape along real plans (apf_dwa_planner.core.boundary, issue 8).
 
 Every rule of the planner's docstring is checked on real plans with geometry written here:
 the straight walk at the goal, the follow steps on the escape circle with the wall on the
@@ -12,7 +12,8 @@ import math
 from apf_dwa_planner.core import plan
 from apf_dwa_planner.core import PlannerConfig
 from apf_dwa_planner.core import PlanStatus
-import apf_dwa_planner.core.planner as planner
+import apf_dwa_planner.core.boundary as boundary
+from apf_dwa_planner.core.walk import Failure
 from apf_dwa_planner.tools.reference import shortest_path
 from apf_dwa_planner.tools.scenes import BUILTIN_SCENES
 from apf_dwa_planner.tools.scenes import random_scene
@@ -121,7 +122,7 @@ def test_wall_on_the_turning_side(name, start, goal, obstacles, bounds):
     """
     config, result = solved(start, goal, obstacles, bounds)
     raw = result.raw_path
-    reach = config.safety_margin + (planner.BRIDGE_STEPS + 1) * config.step_size
+    reach = config.safety_margin + (boundary.BRIDGE_STEPS + 1) * config.step_size
     for escape in result.escapes:
         if escape.hit_index < 0 or escape.fallback:
             continue
@@ -235,8 +236,8 @@ def test_reversal_at_the_world_border(monkeypatch):
     def downwards(self, q, obstacle_arcs, wall_arcs):
         return -1                        # turn right: down along the wall, to the border
 
-    monkeypatch.setattr(planner._Walk, '_turning_side', downwards)
-    monkeypatch.setattr(planner._Walk, '_way_round', lambda self, h, turn, reference: True)
+    monkeypatch.setattr(boundary.BoundaryWalk, '_turning_side', downwards)
+    monkeypatch.setattr(boundary.BoundaryWalk, '_way_round', lambda self, h, turn, reference: True)
     config = PlannerConfig(world_bounds=WORLD)
     result = plan(start, goal, obstacles, config)
     assert result.success, result.message
@@ -252,9 +253,9 @@ def test_reversal_at_the_world_border(monkeypatch):
 def test_grid_fallback_takes_over_from_a_false_verdict(monkeypatch):
     """A wrong no-path verdict is caught by the grid check, and the grid path is walked."""
     def false_verdict(self, record, hit):
-        raise planner._Failure(PlanStatus.NO_VALID_PATH, 'no path: a test', verdict=True)
+        raise Failure(PlanStatus.NO_VALID_PATH, 'no path: a test', verdict=True)
 
-    monkeypatch.setattr(planner._Walk, '_follow', false_verdict)
+    monkeypatch.setattr(boundary.BoundaryWalk, '_follow', false_verdict)
     scene = BUILTIN_SCENES['u_trap']
     config = PlannerConfig(world_bounds=scene.world_bounds)
     result = plan(scene.start, scene.goal, scene.obstacles, config)
@@ -274,7 +275,7 @@ def test_bug2_fallback_when_every_look_ahead_fails(monkeypatch):
     Bug2 goes straight at the goal from the first point closer than the hit point with a
     free step towards it.
     """
-    monkeypatch.setattr(planner._Walk, 'probe', lambda self, q, reference: None)
+    monkeypatch.setattr(boundary.BoundaryWalk, 'probe', lambda self, q, reference: None)
     scene = BUILTIN_SCENES['potential_well']
     config = PlannerConfig(world_bounds=scene.world_bounds)
     result = plan(scene.start, scene.goal, scene.obstacles, config)

@@ -16,7 +16,7 @@ from apf_dwa_planner.core.forces import attractive_potential
 from apf_dwa_planner.core.forces import repulsive_force
 from apf_dwa_planner.core.forces import repulsive_potential
 from apf_dwa_planner.core.forces import resultant_force
-import apf_dwa_planner.core.planner as planner
+import apf_dwa_planner.core.walk as walk
 from apf_dwa_planner.tools.scenes import BUILTIN_SCENES
 import numpy as np
 import pytest
@@ -257,7 +257,7 @@ def expected_step(q, goal, obstacles, config):
     Return the documented APF step from q, with the forces of resultant_force.
 
     ``step_size`` along F(q); when F at the end of that step turns by more than 60 degrees
-    from F(q) (the cosine below planner.CHATTER), along the bisector of the two directions,
+    from F(q) (the cosine below walk.CHATTER), along the bisector of the two directions,
     unless they are opposite.
     """
     def force(p):
@@ -269,7 +269,7 @@ def expected_step(q, goal, obstacles, config):
     ahead = force(q + config.step_size * first)
     ahead = ahead / np.hypot(*ahead)
     bisector = first + ahead
-    if first @ ahead < planner.CHATTER and np.hypot(*bisector) > planner.ZERO_FORCE:
+    if first @ ahead < walk.CHATTER and np.hypot(*bisector) > walk.ZERO_FORCE:
         return q + config.step_size * bisector / np.hypot(*bisector), True
     return q + config.step_size * first, False
 

@@ -1,0 +1,352 @@
+"""
+The escape among circles: round the obstacle, of the Bug2 / DistBug family.
+
+:class:`BoundaryWalk` escapes from a local minimum of APF (Section III.B) by following the
+boundary of the obstacles inflated by ``safety_margin``, the paper's score G choosing the
+side, until APF can resume ("after robot escapes from local minima, we continue to use the
+traditional APF method").
+
+The escape, step by step
+------------------------
+1. *Towards the goal.* From the local minimum the robot steps straight at the goal.
+2. *Hit.* Where that step would break the margin, the hit point H, the paper's score
+   G = alpha * heading + beta * dist (eqs. 3-6) is evaluated on the escape circle and the
+   robot turns to the side of the goal line on which the best candidate lies; a candidate
+   counts when its direction stays clear of the obstacles over ``dist_max``, the score's
+   own horizon. The score's side is kept unless following it in thought for
+   :data:`SIDE_LOOK_AHEAD` steps shows no point with the goal in sight (over ``dist_max``)
+   while the other side does.
+3. *Follow.* The robot then follows the boundary of the obstacles inflated by
+   ``safety_margin``, with the obstacle on the side it turned away from: every step goes to
+   the first free candidate of the circle when the circle is scanned from the wall towards
+   open space, or to the first that stays clear (by :data:`BRIDGE_SLACK` steps more) over
+   :data:`BRIDGE_STEPS` steps if that turns at most :data:`BRIDGE_TURN` further: the path
+   bridges the notches between touching obstacles instead of dipping into each.
+4. *Leave.* A point of the escape may end it when it is closer to the goal than H (in
+   step 1: than the local minimum) and the step towards the goal is free. It does end it
+   when, in addition, APF started there does not undo the progress: a look-ahead of
+   ``2 rho_0 / step_size`` APF steps reaches the goal, runs its length without a local
+   minimum, or stops at a local minimum a step closer to the goal than H after at least a
+   quarter of its length. The look-ahead's steps become the path (APF resumes). Tried again
+   only a step closer to the goal than the last try (in step 1 at doubling distances).
+
+Straight steps are ``step_size`` long towards the goal; follow steps go to candidates of the
+circle; every escape step keeps the margin, as every APF step does.
+
+One escape per well
+-------------------
+APF resumes only where it cannot slide back into the well it left, so the next local minimum
+lies in another well, a step closer to the goal than the last hit point.
+
+Completeness
+------------
+The walk is complete in the way Bug2 is (a reachable goal is reached, an unreachable one is
+reported), and every verdict of no path is checked on a grid:
+
+* *Loop.* When the boundary comes back to a point the escape has followed, in the same
+  direction, it has been followed all round. If no point of it was closer to the goal than H
+  with a free step towards the goal, the goal is unreachable (the goal, or the start, is
+  enclosed).
+* *World border.* When ``world_bounds`` cut the boundary, the robot turns back and follows
+  the boundary the other way; meeting the border a second time without such a point means a
+  wall from border to border.
+* *Check.* Either verdict is confirmed on the grid of :mod:`~apf_dwa_planner.core.fallback`
+  (``NO_VALID_PATH`` at once); where the grid finds a way after all, the robot walks the
+  grid's path (``Escape.fallback = 'grid'``).
+* *Bug2.* When leave points exist but every look-ahead from them failed, or a local minimum
+  lies no closer to the goal than an earlier hit point (APF went back), the rest of the plan
+  is plain Bug2 (``Escape.fallback = 'bug2'``): straight at the goal, round what is hit,
+  leave at the first point closer than the hit point with a free step towards the goal.
+  Bug2 needs no look-ahead and ends at the goal or in a verdict.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Dict, List, Optional, Tuple, Union
+
+from apf_dwa_planner.core.escape import Arc
+from apf_dwa_planner.core.escape import arcs_mask
+from apf_dwa_planner.core.escape import blocked_by
+from apf_dwa_planner.core.escape import border_arcs
+from apf_dwa_planner.core.escape import first_blocked
+from apf_dwa_planner.core.escape import first_free
+from apf_dwa_planner.core.escape import turning_side
+from apf_dwa_planner.core.geometry import ComplexArray
+from apf_dwa_planner.core.result import PlanStatus
+from apf_dwa_planner.core.result import Route
+from apf_dwa_planner.core.walk import Failure
+from apf_dwa_planner.core.walk import Walk
+from apf_dwa_planner.core.walk import xy
+import numpy as np
+
+BRIDGE_STEPS = 6
+"""The follower steps in a direction that stays free for this many steps where it can."""
+
+BRIDGE_TURN = math.radians(60.0)
+"""Largest extra turn away from the wall that the look-ahead of the follower may add."""
+
+SIDE_LOOK_AHEAD = 80
+"""Follow steps of the turning side's look-ahead (8 m with Table I's step)."""
+
+BRIDGE_SLACK = 0.2
+"""Extra clearance, in steps, that the follower's look-ahead keeps beyond the margin."""
+
+_HALF_PI = 0.5 * math.pi
+
+
+class BoundaryWalk(Walk):
+    """The walk whose escapes round the obstacles (steps 1-4 above)."""
+
+    route: Route = 'boundary'
+
+    def _escape(self, record: Dict) -> Optional[Tuple[List[complex], str]]:
+        """Run steps 1-4 of the escape, then the Bug2 fallback if it comes to that."""
+        goal = self.goal
+        if not self.bug and abs(goal - self.q) >= self.progress - self.step:
+            self.bug = True                # APF went back: Bug2 from here on
+        reference = abs(goal - self.q)          # the local minimum, then the hit point
+        try_at = reference - self.step          # next leave try in step 1
+        spacing = self.step
+        while True:
+            # Step 1 (and Bug2's motion to goal): straight at the goal.
+            while True:
+                self.check_time()
+                if self.try_arrive():
+                    return None
+                q = self.q
+                dist = abs(goal - q)
+                new = goal if dist <= self.step else q + (goal - q) * (self.step / dist)
+                if not self.segment_clear(q, new):
+                    break
+                self.append(new)
+                if not self.bug and abs(goal - new) <= try_at:
+                    found = self.probe(new, reference)
+                    if found is not None:
+                        record['end'] = len(self.path) - 1
+                        self.progress = min(self.progress, reference)
+                        return found
+                    spacing *= 2.0
+                    try_at = abs(goal - new) - spacing
+            # Steps 2-4: round the obstacle from the hit point.
+            hit = len(self.path) - 1
+            if record['hit'] < 0:
+                record['hit'] = hit
+            followed = self._follow(record, hit)
+            if followed is None:
+                return None                     # arrived
+            if not isinstance(followed, bool):
+                record['end'] = len(self.path) - 1
+                self.progress = min(self.progress, abs(goal - self.path[hit]))
+                return followed
+            # Bug2 leave: straight at the goal again from here.
+            reference = abs(goal - self.q)
+
+    def _turning_side(self, q: complex, obstacle_arcs: List[Arc], wall_arcs: List[Arc]
+                      ) -> int:
+        """
+        Step 2: the side of the goal line where the score G is best.
+
+        A candidate counts as feasible when its direction stays clear of the obstacles over
+        ``dist_max``, the horizon of the score's dist term (and its step stays inside the
+        world): the score then sees which way the obstacle ends sooner. Where no direction
+        is free that far, the step's own feasibility is used.
+        """
+        offsets: ComplexArray = self.step * np.array(self.directions, dtype=np.complex128)
+        candidates: ComplexArray = q + offsets
+        horizon = self.config.dist_max
+        far = (self.field.blocked_arcs(q, horizon, self.margin)
+               + border_arcs(q, self.step, self.bounds))
+        feasible = ~arcs_mask(far, self.num_candidates)
+        if not feasible.any():
+            feasible = ~arcs_mask(obstacle_arcs + wall_arcs, self.num_candidates)
+        clearance = self.field.clearances(candidates)
+        turn, _ = turning_side(offsets, self.goal - candidates, clearance, feasible,
+                               self.config.dist_max, self.goal - q)
+        return turn
+
+    def _follow(self, record: Dict, hit: int) -> Union[None, bool, Tuple[List[complex], str]]:
+        """
+        Follow the boundary from the hit point until a leave (steps 2-4).
+
+        Returns ``None`` on arrival, ``True`` for a Bug2 leave (go straight again), or the
+        committed look-ahead (points, outcome) when APF resumes.
+        """
+        goal, step = self.goal, self.step
+        h = self.path[hit]
+        reference = abs(goal - h)
+        turn = self._turning_side(h, *self.arcs(h))
+        if not self._way_round(h, turn, reference) and self._way_round(h, -turn, reference):
+            turn = -turn                        # the score's side shows no way round
+        if record['side'] == 0:
+            record['side'] = turn
+        heading: Optional[complex] = None       # direction of the last follow step
+        try_at = reference                      # leave tries only closer than this
+        saw_leave_point = False
+        borders = 0
+        armed = True                            # the border may turn the robot back
+        visited: Dict[Tuple[int, int], List[Tuple[complex, complex]]] = {}
+        cell = step
+        field, margin = self.field, self.margin
+        look, look_margin = BRIDGE_STEPS * step, margin + BRIDGE_SLACK * step
+        while True:
+            self.check_time()
+            if self.try_arrive():
+                return None
+            q = self.q
+            field.update(q, look)
+            obstacle_arcs, long_arcs = field.blocked_arcs_pair(q, step, margin, look,
+                                                               look_margin)
+            wall_arcs = border_arcs(q, step, self.bounds)
+            # Step 4: a point closer than H with a free step towards the goal may end it.
+            if self._leave_point(q, obstacle_arcs + wall_arcs, reference):
+                saw_leave_point = True
+                if self.bug:
+                    return True
+                dist = abs(goal - q)
+                if dist < try_at - step:
+                    try_at = dist
+                    found = self.probe(q, reference)
+                    if found is not None:
+                        return found
+            # Step 3: the next step along the boundary.
+            k, cut = self._follow_step(q, heading, turn, obstacle_arcs, wall_arcs, long_arcs)
+            if k is None:
+                raise Failure(PlanStatus.NO_VALID_PATH,
+                              f'no path: every step from {xy(q)} breaks safety_margin = '
+                              f'{self.margin:g} m or leaves the world; {self.closest()}',
+                              verdict=True)
+            if cut and armed and heading is not None:
+                # The world border cuts the boundary: turn back along it.
+                armed = False
+                borders += 1
+                if borders >= 2:
+                    if not saw_leave_point:
+                        raise Failure(
+                            PlanStatus.NO_VALID_PATH,
+                            f'no path: the obstacles met at {xy(h)} reach world_bounds on '
+                            f'both sides, a wall from border to border between the robot '
+                            f'and the goal; {self.closest()}', verdict=True)
+                    self.bug = True
+                    borders = 0
+                turn, heading = -turn, -heading
+                visited.clear()
+                continue
+            armed = armed or not cut
+            new = q + step * self.directions[k]
+            motion = new - q
+            key = (math.floor(new.real / cell), math.floor(new.imag / cell))
+            if heading is not None and self._revisits(visited, key, new, motion):
+                if not saw_leave_point or self.bug:
+                    raise Failure(
+                        PlanStatus.NO_VALID_PATH,
+                        f'no path: the boundary of the obstacles met at {xy(h)} closes on '
+                        f'itself with no point closer to the goal than '
+                        f'{reference:.3f} m that has a free step towards it: the goal (or '
+                        f'the start) is enclosed; {self.closest()}', verdict=True)
+                self.bug = True
+                visited.clear()
+            visited.setdefault(key, []).append((new, motion))
+            self.append(new)
+            heading = motion
+
+    def _way_round(self, h: complex, turn: int, reference: float) -> bool:
+        """
+        Whether following the boundary from ``h`` by ``turn`` soon shows the goal.
+
+        The robot follows the boundary in thought, without committing, in strides of two
+        steps (hugging, without the look-ahead of :meth:`_bridge`) over up to
+        :data:`SIDE_LOOK_AHEAD` steps, stopping where the world border cuts it, and looks
+        for a point closer to the goal than ``reference`` from which the straight line to
+        the goal is free over ``dist_max`` (or to the goal).
+        """
+        q, heading = h, None
+        goal, stride = self.goal, 2.0 * self.step
+        field, margin, bounds = self.field, self.margin, self.bounds
+        for n in range(SIDE_LOOK_AHEAD // 2):
+            field.update(q, stride)
+            obstacle_arcs = field.blocked_arcs(q, stride, margin)
+            wall_arcs = border_arcs(q, stride, bounds)
+            if n and self._leave_point(q, obstacle_arcs + wall_arcs, reference):
+                to_goal = goal - q
+                length = min(abs(to_goal), self.config.dist_max)
+                if self.segment_clear(q, q + to_goal * (length / abs(to_goal))):
+                    return True
+            k, cut = self._follow_step(q, heading, turn, obstacle_arcs, wall_arcs)
+            if k is None or (cut and heading is not None):
+                return False
+            new = q + stride * self.directions[k]
+            heading, q = new - q, new
+        return False
+
+    def _leave_point(self, q: complex, arcs: List[Arc], reference: float) -> bool:
+        """Whether ``q`` is closer to the goal than ``reference`` with a free step to it."""
+        to_goal = self.goal - q
+        if abs(to_goal) >= reference:
+            return False
+        return blocked_by(arcs, math.atan2(to_goal.imag, to_goal.real)) is None
+
+    def _follow_step(self, q: complex, heading: Optional[complex], turn: int,
+                     obstacle_arcs: List[Arc], wall_arcs: List[Arc],
+                     long_arcs: Optional[List[Arc]] = None) -> Tuple[Optional[int], bool]:
+        """
+        Return the next boundary-following candidate, and whether the border cut it.
+
+        The scan starts from the wall: at the hit point from the goal direction (blocked
+        there), later from the side of the last step's direction where the wall is (turned
+        further back when that side is free, or towards the nearest obstacle), and turns
+        towards open space (:func:`~apf_dwa_planner.core.escape.first_free`); given the arcs
+        of the look-ahead, :meth:`_bridge` may turn it a little further. ``cut`` says that the
+        world border, not an obstacle, decided the hugging candidate.
+        """
+        arcs = obstacle_arcs + wall_arcs
+        if heading is None:
+            to_goal = self.goal - q
+            start = math.atan2(to_goal.imag, to_goal.real)
+        else:
+            start = math.atan2(heading.imag, heading.real) - turn * _HALF_PI
+            if blocked_by(arcs, start) is None:
+                behind = first_blocked(arcs, start, -turn, _HALF_PI)
+                if behind is not None:
+                    start = behind
+                else:
+                    _, towards = self.field.nearest(q)
+                    if towards:
+                        start = math.atan2(towards.imag, towards.real)
+        k = self._scan(q, arcs, start, turn)
+        if k is None:
+            return None, False
+        cut = bool(wall_arcs) and self._scan(q, obstacle_arcs, start, turn) != k
+        if long_arcs is not None:
+            k = self._bridge(k, start, turn, long_arcs + wall_arcs)
+        return k, cut
+
+    def _bridge(self, k: int, start: float, turn: int, long_arcs: List[Arc]) -> int:
+        """
+        Prefer a direction free for ``BRIDGE_STEPS`` steps to the hugging candidate ``k``.
+
+        Scanning the circle with the arcs of a longer step gives the first direction, from
+        the wall, that stays clear over the look-ahead: it bridges the notches between
+        touching obstacles and rounds corners early. It is taken when it turns at most
+        ``BRIDGE_TURN`` further from the wall than ``k`` (a narrow passage keeps ``k``).
+        """
+        k_long = first_free(long_arcs, start, turn, self.num_candidates)
+        if k_long is None or k_long == k:
+            return k
+        extra = ((k_long - k) * turn) % self.num_candidates
+        return k if extra * (2.0 * math.pi / self.num_candidates) > BRIDGE_TURN else k_long
+
+    def _scan(self, q: complex, arcs: List[Arc], start: float, turn: int) -> Optional[int]:
+        """First free candidate from ``start`` (the arcs are exact, widened by ARC_SLACK)."""
+        return first_free(arcs, start, turn, self.num_candidates)
+
+    def _revisits(self, visited: Dict, key: Tuple[int, int], new: complex,
+                  motion: complex) -> bool:
+        """Whether ``new`` repeats a followed point in the same direction of motion."""
+        limit = 0.6 * self.step
+        for dx in (-1, 0, 1):
+            for dy in (-1, 0, 1):
+                for point, previous in visited.get((key[0] + dx, key[1] + dy), ()):
+                    if abs(point - new) < limit and (previous.conjugate() * motion).real > 0:
+                        return True
+        return False

@@ -1,0 +1,279 @@
+"""
+The escape on a map: down the navigation function, and APF again where it makes headway.
+
+On a floor plan the walls of every room join into one boundary, so the boundary following of
+:mod:`~apf_dwa_planner.core.boundary` would follow a wall from a trap through every doorway
+on its way, round each room behind it (Bug's known weakness indoors). On a map the planner
+knows the whole floor, so the escape uses it, in the manner of the global dynamic window
+approach (Brock and Khatib 1999), whose goal term is a navigation function rather than the
+straight-line distance:
+
+* *Navigation function.* Over the conservative cells of the grid of
+  :mod:`~apf_dwa_planner.core.fallback` (cells of one ``step_size``, every segment between
+  neighbours keeping ``safety_margin``), the distance to the goal along the map, NF1 of
+  Latombe's book, by a wavefront from the cells that see the goal; its metric is octagonal
+  (within 6 % of the Euclidean length). Built once per plan, at the first local minimum.
+* *Cut back from dead ends.* Where an APF run reached its local minimum after going more
+  than :data:`DETOUR` m up the navigation function from its best point (into a dead end, a
+  room off the way), the run is cut back to that point: the raw path keeps no visit to a
+  dead end.
+* *Route.* From the escape's start the robot walks the steepest descent of the navigation
+  function to the goal, pulled taut (the ``'paper'`` shortening of its cells, then the
+  ``'optimal'`` one of what that kept, with a micrometre of the margin to spare) and walked
+  in steps of ``step_size``.
+* *Leave.* At every corner of the route a look-ahead of ``2 rho_0 / step_size`` APF steps is
+  tried, as in the escape among circles. It ends the escape when it reaches the goal, or
+  when it makes headway: at least a quarter of its length, ending :data:`HEADWAY` of its
+  length lower on the navigation function, and never :data:`DETOUR` above its start. A
+  corner is tried only when it lies a step lower than every earlier escape's start, so the
+  escapes start lower and lower and the walk ends.
+* *Verdicts.* When no cell next to the robot reaches the goal on the grid, a grid of half a
+  step is tried. When that fails too, the optimistic grid (every cell a path could pass)
+  decides: where it does not join the robot to the goal, ``NO_VALID_PATH`` (the goal, or
+  the robot, is shut in); where it does, a passage narrower than the grid resolves may
+  remain, and this escape rounds the obstacles as among circles
+  (:mod:`~apf_dwa_planner.core.boundary`, ``Escape.route = 'boundary'``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable, Dict, List, Optional, Tuple
+
+from apf_dwa_planner.core.boundary import BoundaryWalk
+from apf_dwa_planner.core.config import PlannerConfig
+from apf_dwa_planner.core.fallback import cell_path
+from apf_dwa_planner.core.fallback import connected
+from apf_dwa_planner.core.fallback import Flood
+from apf_dwa_planner.core.fallback import Grid
+from apf_dwa_planner.core.geometry import ComplexArray
+from apf_dwa_planner.core.geometry import FloatArray
+from apf_dwa_planner.core.geometry import TIE
+from apf_dwa_planner.core.result import PlanStatus
+from apf_dwa_planner.core.result import Route
+from apf_dwa_planner.core.shortening import shortcut_indices
+from apf_dwa_planner.core.walk import Failure
+from apf_dwa_planner.core.walk import Field
+from apf_dwa_planner.core.walk import xy
+import numpy as np
+
+DETOUR = 0.5
+"""Rise in m on the navigation function beyond which an APF run counts as a detour."""
+
+HEADWAY = 0.7
+"""Share of its length by which a leave look-ahead must descend the navigation function."""
+
+Cell = Tuple[int, int]
+
+
+class Navigation:
+    """
+    Distance to the goal along the map (NF1) over the conservative cells of a grid.
+
+    The wavefront from the goal grows on demand (:meth:`reach`): far enough to reach the
+    robot and :data:`DETOUR` beyond, which is all that the escape compares; cells beyond
+    count as not reached (``inf``), that is, as higher than anything compared.
+
+    Parameters
+    ----------
+    grid : Grid
+        The cells, with their conservative flags.
+    targets : list of (int, int)
+        Conservative cells joined to the goal by a clear segment.
+    deadline : callable
+        Called every few waves; raises to stop.
+
+    """
+
+    def __init__(self, grid: Grid, targets: List[Cell], deadline: Callable[[], None]
+                 ) -> None:
+        self.grid = grid
+        self.flood = Flood(grid.conservative, targets, octagonal=True)
+        self.deadline = deadline
+
+    def reach(self, sources: List[Cell]) -> List[Cell]:
+        """
+        Grow the flood to the first of ``sources`` and :data:`DETOUR` beyond it.
+
+        Returns the sources reached (empty when the flood ran out first: no way on the
+        conservative cells).
+        """
+        flood = self.flood
+        flood.grow(sources, deadline=self.deadline)
+        reached = [c for c in sources if flood.waves[c] >= 0]
+        if reached:
+            low = min(int(flood.waves[c]) for c in reached)
+            flood.grow(until=low + math.ceil(DETOUR / self.grid.cell) + 3,
+                       deadline=self.deadline)
+        return reached
+
+    def at(self, points: ComplexArray) -> FloatArray:
+        """Return the navigation function at the cells nearest to many points (m)."""
+        waves = self.flood.flat(*self.grid.indices(points))
+        return np.where(waves >= 0, waves * self.grid.cell, np.inf)
+
+    def value(self, p: complex) -> float:
+        """Return the navigation function at the cell nearest to ``p`` (m)."""
+        return float(self.at(np.array([p]))[0])
+
+    def cost(self, cell: Cell) -> float:
+        """Return the navigation function at a cell (m; ``inf`` where not reached)."""
+        waves = int(self.flood.waves[cell])
+        return waves * self.grid.cell if waves >= 0 else math.inf
+
+    def descent(self, source: Cell) -> List[Cell]:
+        """Cells from a reached ``source`` down to a target (steepest descent of the waves)."""
+        return cell_path(self.flood.waves, source)[::-1]
+
+
+class NavigationWalk(BoundaryWalk):
+    """The walk on a map, whose escapes walk down the navigation function."""
+
+    route: Route = 'navigation'
+
+    def __init__(self, start: FloatArray, goal: FloatArray, field: Field, config: PlannerConfig,
+                 improved: bool, deadline: float) -> None:
+        super().__init__(start, goal, field, config, improved, deadline)
+        self.navigation: Optional[Navigation] = None
+        self.apf_start = 0                  # index where the current APF run began
+        self.bar = math.inf                 # lowest start of an escape so far (m of NF)
+
+    # --- the navigation function -----------------------------------------------------------
+
+    def _box(self) -> Tuple[float, float, float, float]:
+        """Return the grid's box: the map (and circles) with a ring, cut to the world."""
+        xmin, ymin, xmax, ymax = self._grid_box()
+        if self.bounds is not None:
+            extent = self.field.extent()
+            if extent is not None:
+                pad = self.margin + 4.0 * self.step
+                xmin, ymin = max(xmin, extent[0] - pad), max(ymin, extent[1] - pad)
+                xmax, ymax = min(xmax, extent[2] + pad), min(ymax, extent[3] + pad)
+        return xmin, ymin, xmax, ymax
+
+    def _build(self, cell: float) -> Navigation:
+        grid = Grid(self._box(), cell, self.field.grid_clearance, self.margin)
+        goal = self.goal
+        targets = self._entry_cells(grid, goal)
+        return Navigation(grid, targets, self.check_time)
+
+    def _sources(self, navigation: Navigation, q: complex) -> List[Cell]:
+        """Cells next to ``q``, joined to it by a clear segment, from which the goal is reached."""
+        return navigation.reach(self._entry_cells(navigation.grid, q))
+
+    def _navigation_from(self, q: complex) -> Optional[Tuple[Navigation, List[Cell]]]:
+        """
+        Return the navigation function and the cells by which ``q`` enters it.
+
+        Built at a step's cells, refined to half a step where ``q`` does not enter it. When
+        neither grid joins ``q`` to the goal, raises the verdict if the optimistic grid does
+        not either, and returns ``None`` if it does (a passage too narrow for the grid).
+        """
+        if self.navigation is not None:
+            sources = self._sources(self.navigation, q)
+            if sources:
+                return self.navigation, sources
+        for cell in (self.step, 0.5 * self.step):
+            if self.navigation is not None and self.navigation.grid.cell <= cell * 1.000001:
+                continue
+            self.navigation = self._build(cell)
+            sources = self._sources(self.navigation, q)
+            if sources:
+                return self.navigation, sources
+        assert self.navigation is not None
+        grid = self.navigation.grid
+        where = f'a grid of {grid.cell:.3g} m'
+        if not connected(grid.optimistic, grid.index(q), grid.index(self.goal),
+                         self.check_time):
+            raise Failure(PlanStatus.NO_VALID_PATH,
+                          f'no path: no chain of free cells joins {xy(q)} to the goal '
+                          f'{xy(self.goal)} with safety_margin = {self.margin:g} m: the goal '
+                          f'(or the start) is shut in; {self.closest()} (confirmed on {where})')
+        return None
+
+    # --- the escape ------------------------------------------------------------------------
+
+    def _cut_back(self, navigation: Navigation, record: Dict) -> None:
+        """Cut the APF run that led here back to its best point when it ends in a detour."""
+        run = np.array(self.path[self.apf_start:], dtype=np.complex128)
+        cost = navigation.at(run)
+        best = int(np.argmin(cost))
+        if best < len(run) - 1 and cost[-1] > cost[best] + DETOUR:
+            del self.path[self.apf_start + best + 1:]
+            record['start'] = len(self.path) - 1
+            record['point'] = self.q
+
+    def _route(self, navigation: Navigation, q: complex, sources: List[Cell]
+               ) -> List[complex]:
+        """Return the corners of the pulled route from ``q`` to the goal."""
+        grid = navigation.grid
+        source = min(sources, key=lambda c: navigation.cost(c) + abs(grid.centre(*c) - q))
+        polyline = [q] + [grid.centre(*c) for c in navigation.descent(source)] + [self.goal]
+        margin = self.margin + 1e-6
+        for mode in ('paper', 'optimal'):          # the greedy pass, then the best of it
+            array = np.array([[p.real, p.imag] for p in polyline])
+            keep = shortcut_indices(array, self.field, margin, mode, deadline=self.deadline)
+            polyline = [polyline[i] for i in keep]
+        return polyline
+
+    def _escape(self, record: Dict) -> Optional[Tuple[List[complex], str]]:
+        """Walk the route down the navigation function, leaving where APF makes headway."""
+        entry = self._navigation_from(self.q)
+        if entry is not None:
+            self._cut_back(entry[0], record)
+            entry = self._navigation_from(self.q)
+        if entry is None:
+            # Only a passage finer than the grid may remain: round the obstacles instead.
+            record['route'] = 'boundary'
+            found = super()._escape(record)
+            self.apf_start = record.get('end', len(self.path) - 1)
+            return found
+        navigation, sources = entry
+        q = self.q
+        self.bar = min(self.bar, navigation.value(q))
+        corners = self._route(navigation, q, sources)
+        for a, b, sure in zip(corners, corners[1:], self._capsules_clear(corners)):
+            self.check_time()
+            run = self.straight_points(a, b) if sure else self.straight_run(a, b)
+            if run is None:
+                raise Failure(PlanStatus.NO_VALID_PATH,
+                              f'no path found: the route down the navigation function meets a '
+                              f'tie with safety_margin = {self.margin:g} m at {xy(b)}')
+            self.extend(run)
+            if b == self.goal:
+                return None
+            found = self._leave(navigation, b)
+            if found is not None:
+                record['end'] = len(self.path) - 1
+                self.apf_start = record['end']
+                return found
+        return None
+
+    def _capsules_clear(self, corners: List[complex]) -> List[bool]:
+        """
+        Whether each leg keeps the margin by :data:`TIE` more at every point (ends included).
+
+        Such a leg is walked without testing its steps one by one; the others are tested
+        step by step (the goal itself may lie on the margin).
+        """
+        ends = np.array([[c.real, c.imag] for c in corners])
+        caps = self.field.global_clearance(ends) >= self.margin + TIE
+        rectangles = self.field.segments_clear(ends[:-1], ends[1:], self.margin + TIE)
+        return (rectangles & caps[:-1] & caps[1:]).tolist()
+
+    def _leave(self, navigation: Navigation, p: complex
+               ) -> Optional[Tuple[List[complex], str]]:
+        """Run the leave look-ahead from the corner ``p``: its steps if APF makes headway."""
+        start = navigation.value(p)
+        if not start < self.bar - self.step:
+            return None
+        points, outcome = self.apf_run(p, self.look_ahead)
+        if outcome == 'arrived':
+            return points, outcome
+        if len(points) < self.look_ahead_min:
+            return None
+        cost = navigation.at(np.array(points, dtype=np.complex128))
+        if (cost[-1] <= start - HEADWAY * self.step * len(points)
+                and float(cost.max()) <= start + DETOUR):
+            return points, outcome
+        return None
