@@ -13,6 +13,7 @@ Examples
 """
 
 from apf_dwa_planner.core.config import CORE_PARAMETERS
+from apf_dwa_planner.core.config import ESCAPE_MODES
 from apf_dwa_planner.core.config import ParameterSpec
 from apf_dwa_planner.core.config import PlannerConfig
 from apf_dwa_planner.core.config import SHORTENING_MODES
@@ -24,6 +25,6 @@ from apf_dwa_planner.core.result import PlanResult
 from apf_dwa_planner.core.result import PlanStatus
 
 __all__ = [
-    'CORE_PARAMETERS', 'Escape', 'METHODS', 'MinimumReason', 'ParameterSpec', 'PlanResult',
-    'PlanStatus', 'PlannerConfig', 'SHORTENING_MODES', 'plan',
+    'CORE_PARAMETERS', 'ESCAPE_MODES', 'Escape', 'METHODS', 'MinimumReason', 'ParameterSpec',
+    'PlanResult', 'PlanStatus', 'PlannerConfig', 'SHORTENING_MODES', 'plan',
 ]

@@ -19,6 +19,11 @@ ShorteningMode = Literal['paper', 'farthest', 'optimal', 'taut']
 
 SHORTENING_MODES: Tuple[ShorteningMode, ...] = ('paper', 'farthest', 'optimal', 'taut')
 
+EscapeMode = Literal['auto', 'boundary', 'navigation']
+"""How the improved method escapes a local minimum (:mod:`~apf_dwa_planner.core.planner`)."""
+
+ESCAPE_MODES: Tuple[EscapeMode, ...] = ('auto', 'boundary', 'navigation')
+
 ParameterKind = Literal['double', 'integer', 'string', 'bool', 'double_array']
 """The type of a parameter, as ROS 2 names it."""
 
@@ -165,6 +170,11 @@ class PlannerConfig:
         '(jump to the farthest clear point), optimal (shortest subsequence), taut (optimal '
         'pulled taut, vertices off the raw points)', '',
         choices=SHORTENING_MODES)
+    escape: str = _param(
+        'auto', 'string', 'Escape from local minima: auto (boundary among circles, navigation '
+        'on a map), boundary (round the obstacles, Bug2 family, with the score G), navigation '
+        '(down the navigation function of a grid, APF again where it makes headway)', '',
+        choices=ESCAPE_MODES)
     oscillation_window: int = _param(
         20, 'integer', 'A local minimum is declared when a step returns within '
         'step_size/2 of one of this many previous points', '', 2, 100000)

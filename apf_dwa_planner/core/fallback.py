@@ -144,9 +144,9 @@ class Flood:
     The flood keeps its frontier as cell indices, so its work grows with the cells it
     reaches, not with the grid, and it can be grown further later. With ``octagonal`` every
     second wave moves along the rows and columns only: the wave count then follows the
-    octagonal metric, within 6 % of the Euclidean distance in cells (a diagonal of k cells
-    takes 4k/3 waves), instead of the chessboard metric of plain 8-connected waves (off by
-    up to 41 %).
+    octagonal metric, 0.87 to 1 times the Euclidean distance in cells (a diagonal of k cells
+    takes 4k/3 waves), instead of the chessboard metric of plain 8-connected waves (0.71 to
+    1 times).
 
     Parameters
     ----------

@@ -18,11 +18,16 @@ The model (how a grid becomes obstacles)
 * **Outside is occupied.** The map is framed by a ring of occupied cells, so the plan keeps
   the margin from the map's edge too, and a start or goal outside the map is out of bounds.
 * **Repulsion from the nearest obstacle.** The repulsive field is Khatib's, as for discs,
-  on the distance ``rho`` to the nearest occupied disc, pushing away from its centre:
-  ``F_rep = k_rep (1/rho - 1/rho_0) / rho**2`` along ``grad rho``. The distance comes from
-  an exact Euclidean distance transform (:mod:`~apf_dwa_planner.core.edt`) with the nearest
-  occupied cell of every cell. A wall is one obstacle, not hundreds of cells, so the field
-  does not depend on the resolution: a disc drawn into a grid repels like the disc itself.
+  ``F_rep = k_rep (1/rho - 1/rho_0) / rho**2``, pushing away from the nearest occupied cell's
+  centre, with ``rho`` the distance to that centre less a quarter cell
+  (:data:`REPULSION_DEPTH`): the occupied centres along a drawn edge lie up to a cell inside
+  it, the nearest of them about a quarter cell (calibrated on drawn discs, where it halves
+  the error of half a cell; ``test_core_grid`` states how close the field comes). The
+  nearest cell comes from an exact Euclidean distance transform
+  (:mod:`~apf_dwa_planner.core.edt`). A wall is one obstacle, not hundreds of cells, so the
+  field does not grow with the resolution. Unlike the circles' field, which sums the
+  obstacles within ``rho_0``, only the nearest one pushes: a map has no separate obstacles
+  to sum (two drawn discs close together push like the nearer one).
 * **Bounds, then exact tests.** For a point ``p`` in the cell with centre ``m``, the
   distance transform ``D(m)`` gives ``D(m) - |p - m|`` as a lower bound of the distance to
   the nearest occupied centre. Where that bound already settles a question (the step keeps
@@ -53,6 +58,9 @@ import numpy.typing as npt
 MAX_CELLS = 25_000_000
 """Largest map in cells (5,000 x 5,000); a larger one is refused (the distance transform
 needs about 40 bytes a cell)."""
+
+REPULSION_DEPTH = 0.25
+"""Depth, in cells, of a drawn edge's nearest occupied centre inside the edge (calibrated)."""
 
 Origin = Tuple[float, float, float]
 """Pose of the map's corner: x and y in m, yaw in rad."""
@@ -226,6 +234,9 @@ class PreparedMap:
         self.boundary = framed & _dilate8(~framed)
         distance, nearest = edt_indices(framed)
         self.distance = (distance * grid.resolution).astype(np.float32)
+        # Storing in float32 rounds by at most half an ulp: lower bounds give up one.
+        largest = float(self.distance.max()) if self.distance.size else 0.0
+        self.rounding = largest * 2.0 ** -23 + 1e-12
         index_type = np.int16 if max(rows, cols) + 2 < 32767 else np.int32
         self.nearest_row = nearest[0].astype(index_type)
         self.nearest_col = nearest[1].astype(index_type)
@@ -261,11 +272,15 @@ class GridField:
         self.safety_reach = safety_reach
         self.h = grid.resolution
         self.disc_radius = grid.resolution * math.sqrt(0.5)
+        # rho of the repulsion: the distance to the nearest occupied centre less a quarter
+        # cell (REPULSION_DEPTH), from the distance to its disc.
+        self._rho_shift = self.disc_radius - REPULSION_DEPTH * grid.resolution
         self.circles = DiscField(circles, reach, skin)
         self.obstacles = circles            # the circles; the map is ``grid``
         self._occupied = prepared.occupied
         self._boundary = prepared.boundary
         self._distance = prepared.distance
+        self._rounding = prepared.rounding
         self._nearest_row = prepared.nearest_row
         self._nearest_col = prepared.nearest_col
         x, y, yaw = grid.origin
@@ -353,7 +368,8 @@ class GridField:
 
         """
         row, col, centre = self._cell(p)
-        lower = float(self._distance[row, col]) - abs(p - centre) - self.disc_radius
+        lower = (float(self._distance[row, col]) - abs(p - centre) - self.disc_radius
+                 - self._rounding)
         nearest = self._centre(int(self._nearest_row[row, col]),
                                int(self._nearest_col[row, col]))
         offset = nearest - p
@@ -400,7 +416,8 @@ class GridField:
     def probe(self, p: complex, k_rep: float, inv_rho_0: float) -> Tuple[float, complex]:
         """Clearance of ``p`` (as :meth:`clearance`) and the repulsive force there."""
         lower, upper, towards = self._map_clearance(p)
-        force = -repulsive_magnitude(upper, k_rep, inv_rho_0) * towards if towards else 0j
+        rho = upper + self._rho_shift
+        force = -repulsive_magnitude(rho, k_rep, inv_rho_0) * towards if towards else 0j
         circles, circle_force = self.circles.probe(p, k_rep, inv_rho_0)
         value = lower if lower >= self.safety_reach else self._exact_map_clearance(p, upper)
         return min(value, circles, self.reach), force + circle_force
@@ -408,7 +425,7 @@ class GridField:
     def repulsive_potential(self, q: complex, k_rep: float, inv_rho_0: float) -> float:
         """Repulsive potential of the nearest map obstacle plus that of the circles."""
         _, upper, _ = self._map_clearance(q)
-        return (repulsive_potential_term(upper, k_rep, inv_rho_0)
+        return (repulsive_potential_term(upper + self._rho_shift, k_rep, inv_rho_0)
                 + self.circles.repulsive_potential(q, k_rep, inv_rho_0))
 
     def step_clear(self, a: complex, b: complex, margin: float,
@@ -452,14 +469,36 @@ class GridField:
         np.minimum(out, self.circles.clearances(points), out=out)
         return np.minimum(out, self.reach)
 
+    def _outside(self, mx: FloatArray, my: FloatArray) -> FloatArray:
+        """Distance in m of map-frame coordinates from the map's rectangle (0 inside)."""
+        rows, cols = self.grid.shape
+        dx = np.maximum(np.maximum(-mx, mx - cols * self.h), 0.0)
+        dy = np.maximum(np.maximum(-my, my - rows * self.h), 0.0)
+        return np.hypot(dx, dy)
+
     def clearance_bounds(self, points: ComplexArray) -> Tuple[FloatArray, FloatArray]:
-        """Lower and upper bounds in m of the distance of many points to the map's discs."""
+        """
+        Lower and upper bounds in m of the distance of many points to the map's discs.
+
+        A point outside the map is in occupied space: both bounds are then minus its
+        distance from the map (and at most minus the disc radius).
+        """
         row, col, centres = self._cells(points)
-        lower = self._distance[row, col] - np.abs(points - centres) - self.disc_radius
+        lower = (self._distance[row, col] - np.abs(points - centres) - self.disc_radius
+                 - self._rounding)
         nearest = (((self._nearest_col[row, col] - 0.5) * self.h
                     + 1j * (self._nearest_row[row, col] - 0.5) * self.h) * self._to_world
                    + self._origin)
-        return lower.astype(np.float64), np.abs(points - nearest) - self.disc_radius
+        upper = np.abs(points - nearest) - self.disc_radius
+        m = (points - self._origin) * self._to_map
+        outside = self._outside(m.real, m.imag)
+        out = outside > 0.0
+        if out.any():
+            value = -outside[out] - self.disc_radius
+            lower = lower.astype(np.float64)
+            lower[out] = np.minimum(lower[out], value)
+            upper[out] = np.minimum(upper[out], value)
+        return lower.astype(np.float64), upper
 
     def extent(self) -> Optional[Tuple[float, float, float, float]]:
         """World-frame bounding box of the map (and the circles) in m."""
@@ -592,10 +631,13 @@ class GridField:
             row = np.clip(np.floor(my / h).astype(np.intp) + 1, 0, rows - 1)
             dx, dy = mx - (col - 0.5) * h, my - (row - 0.5) * h
             lower = (self._distance[np.ix_(row, col)]
-                     - np.hypot(dx[None, :], dy[:, None]) - self.disc_radius)
+                     - np.hypot(dx[None, :], dy[:, None]) - self.disc_radius - self._rounding)
             near_x = (self._nearest_col[np.ix_(row, col)] - 0.5) * h - mx[None, :]
             near_y = (self._nearest_row[np.ix_(row, col)] - 0.5) * h - my[:, None]
             upper = np.hypot(near_x, near_y) - self.disc_radius
+            outside = self._outside(mx[None, :], my[:, None])
+            value = np.where(outside > 0.0, -outside - self.disc_radius, np.inf)
+            lower, upper = np.minimum(lower, value), np.minimum(upper, value)
         else:
             points = (xs[None, :] + 1j * ys[:, None]).reshape(-1)
             flat_lower, flat_upper = self.clearance_bounds(points)

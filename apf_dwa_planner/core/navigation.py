@@ -12,7 +12,7 @@ straight-line distance:
   :mod:`~apf_dwa_planner.core.fallback` (cells of one ``step_size``, every segment between
   neighbours keeping ``safety_margin``), the distance to the goal along the map, NF1 of
   Latombe's book, by a wavefront from the cells that see the goal; its metric is octagonal
-  (within 6 % of the Euclidean length). Built once per plan, at the first local minimum.
+  (0.87 to 1 times the Euclidean length). Built once per plan, at the first local minimum.
 * *Cut back from dead ends.* Where an APF run reached its local minimum after going more
   than :data:`DETOUR` m up the navigation function from its best point (into a dead end, a
   room off the way), the run is cut back to that point: the raw path keeps no visit to a

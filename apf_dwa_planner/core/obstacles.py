@@ -25,6 +25,7 @@ from apf_dwa_planner.core.geometry import segment_gap
 from apf_dwa_planner.core.geometry import segments_clear
 from apf_dwa_planner.core.geometry import surface_distance
 from apf_dwa_planner.core.geometry import TIE
+from apf_dwa_planner.core.shortening import DiscShortcuts
 import numpy as np
 
 Arc = Tuple[float, float]
@@ -317,6 +318,10 @@ class DiscField:
                 np.minimum(patch, np.hypot(xs[None, c0:c1] - x, ys[r0:r1, None] - y) - r,
                            out=patch)
         return out
+
+    def shortcut_tester(self, margin: float) -> DiscShortcuts:
+        """Return the shortening's tester for these circles."""
+        return DiscShortcuts(self.obstacles, margin)
 
     def extent(self) -> Optional[Tuple[float, float, float, float]]:
         """Bounding box ``(xmin, ymin, xmax, ymax)`` of the obstacles in m, or ``None``."""

@@ -24,13 +24,14 @@ Local minimum
     Section IV), or ``'oscillation'`` (the step would return within ``step_size / 2`` of one
     of the last ``oscillation_window`` path points: the robot circles in a potential well,
     Fig. 3).
-The escape
-    Among circles the robot rounds the obstacle, boundary following of the Bug2 / DistBug
+The escape (``escape``)
+    ``'boundary'``: the robot rounds the obstacle, boundary following of the Bug2 / DistBug
     family with the paper's score G choosing the side (:mod:`~apf_dwa_planner.core.boundary`).
-    On a map, whose walls join into one boundary round every room, it walks down the map's
-    navigation function instead and hands back to APF where APF makes headway along it
-    (:mod:`~apf_dwa_planner.core.navigation`). Either way every verdict of no path is
-    checked on a grid (:mod:`~apf_dwa_planner.core.fallback`).
+    ``'navigation'``: it walks down the navigation function of a grid and hands back to APF
+    where APF makes headway along it (:mod:`~apf_dwa_planner.core.navigation`). ``'auto'``
+    (the default) rounds circles and uses the navigation function on a map, whose walls join
+    into one boundary round every room that following them would sweep. Either way every
+    verdict of no path is checked on a grid (:mod:`~apf_dwa_planner.core.fallback`).
 Arrival
     When the goal is within ``goal_tolerance`` and the straight segment to it passes the
     rectangle test, the goal itself is appended as the last point. Within ``d_0`` of a goal
@@ -241,7 +242,8 @@ def plan(start: ArrayLike, goal: ArrayLike, obstacles: ArrayLike = (),
         if problem is not None:
             return _failure(problem[0], problem[1], method, t0)
     deadline = t0 + config.timeout
-    walk_type = BoundaryWalk if grid is None else NavigationWalk
+    boundary = config.escape == 'boundary' or (config.escape == 'auto' and grid is None)
+    walk_type = BoundaryWalk if boundary else NavigationWalk
     walk = walk_type(start_xy, goal_xy, field, config, method == 'improved', deadline)
     try:
         _run(walk)

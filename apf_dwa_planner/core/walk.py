@@ -442,9 +442,7 @@ class Walk:
         polyline = [q] + [grid.centre(*c) for c in cells] + [goal]
         array = np.array([[p.real, p.imag] for p in polyline])
         # Pulled straight with a micrometre to spare, so that no point of it lies on a tie.
-        shortcut_obstacles = (self.field if isinstance(self.field, GridField)
-                              else self.field.obstacles)
-        keep = shortcut_indices(array, shortcut_obstacles, margin + 1e-6, 'paper')
+        keep = shortcut_indices(array, self.field, margin + 1e-6, 'paper')
         polyline = [polyline[i] for i in keep]
         points: List[complex] = []
         for a, b in zip(polyline, polyline[1:]):

@@ -24,6 +24,7 @@ DEFAULTS = {
     'timeout': 1.0,
     'world_bounds': (),
     'shortening': 'paper',
+    'escape': 'auto',
     'oscillation_window': 20,
 }
 
