@@ -252,12 +252,8 @@ def first_blocked(arcs: Sequence[Arc], start: float, turn: int, span: float
 
     Parameters
     ----------
-    arcs : sequence of (float, float)
-        Open blocked arcs (centre, half-width) in rad.
-    start : float
-        Direction in rad where the turn begins.
-    turn : {+1, -1}
-        Turning direction (+1 counter-clockwise).
+    arcs, start, turn
+        As for :func:`first_free` (``start`` is where the turn begins).
     span : float
         Largest turn in rad.
 

@@ -16,7 +16,7 @@ over the obstacles near the robot); we use the classic field of Khatib (1986) on
 from __future__ import annotations
 
 import math
-from typing import Iterable, Tuple
+from typing import Iterable, List, Tuple
 
 from apf_dwa_planner.core.geometry import FloatArray
 import numpy as np
@@ -246,6 +246,12 @@ def disc_repulsive_potential_at(q: complex, discs: Iterable[Tuple[complex, float
 
 
 # --- Array functions: the kernels above, point by point ------------------------------------
+#
+# The same arguments throughout: ``q`` robot positions in m, array_like of shape (K, 2) or
+# (2,); ``goal`` the goal q_g in m, shape (2,); ``obstacles`` circles (x, y, r) in m, shape
+# (N, 3); gains ``k_att`` (1/s^2) and ``k_rep`` (m^3/s^2); influence distances ``d_0`` of the
+# goal and ``rho_0`` of one obstacle (from its surface) in m. Potentials come back with shape
+# (K,) in m^2/s^2 (``inf`` on or inside an obstacle), forces with shape (K, 2) in m/s^2.
 
 def _points(q: npt.ArrayLike) -> npt.NDArray[np.complex128]:
     rows = np.asarray(q, dtype=np.float64).reshape(-1, 2)
@@ -257,81 +263,33 @@ def _discs(obstacles: npt.ArrayLike) -> list:
     return [(complex(x, y), r) for x, y, r in rows.tolist()]
 
 
-def _as_rows(values: npt.NDArray[np.complex128]) -> FloatArray:
-    return np.stack([values.real, values.imag], axis=1)
+def _goal(goal: npt.ArrayLike) -> complex:
+    return complex(*np.asarray(goal, dtype=np.float64).reshape(2))
+
+
+def _as_rows(values: List[complex]) -> FloatArray:
+    array = np.array(values, dtype=np.complex128).reshape(-1)
+    return np.stack([array.real, array.imag], axis=1)
 
 
 def attractive_potential(q: npt.ArrayLike, goal: npt.ArrayLike, k_att: float, d_0: float
                          ) -> FloatArray:
-    """
-    :func:`attractive_potential_at` of eq. (1) at every point.
-
-    Parameters
-    ----------
-    q : array_like, shape (K, 2) or (2,)
-        Robot positions in m.
-    goal : array_like, shape (2,)
-        Goal q_g in m.
-    k_att, d_0 : float
-        Attractive gain (1/s^2) and the distance (m) where the field turns conical.
-
-    Returns
-    -------
-    ndarray, shape (K,)
-        Potential values in m^2/s^2.
-
-    """
-    g = complex(*np.asarray(goal, dtype=np.float64).reshape(2))
-    return np.array([attractive_potential_at(p - g, k_att, d_0) for p in _points(q)])
+    """Return :func:`attractive_potential_at` of eq. (1) at every point, shape (K,)."""
+    g = _goal(goal)
+    return np.array([attractive_potential_at(p - g, k_att, d_0) for p in _points(q)],
+                    dtype=np.float64)
 
 
 def attractive_force(q: npt.ArrayLike, goal: npt.ArrayLike, k_att: float, d_0: float
                      ) -> FloatArray:
-    """
-    :func:`attractive_force_at` of eq. (2) at every point.
-
-    Parameters
-    ----------
-    q : array_like, shape (K, 2) or (2,)
-        Robot positions in m.
-    goal : array_like, shape (2,)
-        Goal q_g in m.
-    k_att, d_0 : float
-        Attractive gain (1/s^2) and the goal's largest influence distance (m).
-
-    Returns
-    -------
-    ndarray, shape (K, 2)
-        Force vectors in m/s^2; zero at the goal.
-
-    """
-    g = complex(*np.asarray(goal, dtype=np.float64).reshape(2))
-    return _as_rows(np.array([attractive_force_at(p - g, k_att, d_0) for p in _points(q)],
-                             dtype=np.complex128))
+    """Return :func:`attractive_force_at` of eq. (2) at every point, shape (K, 2)."""
+    g = _goal(goal)
+    return _as_rows([attractive_force_at(p - g, k_att, d_0) for p in _points(q)])
 
 
 def repulsive_potential(q: npt.ArrayLike, obstacles: npt.ArrayLike, k_rep: float,
                         rho_0: float) -> FloatArray:
-    """
-    :func:`disc_repulsive_potential_at` at every point.
-
-    Parameters
-    ----------
-    q : array_like, shape (K, 2) or (2,)
-        Robot positions in m.
-    obstacles : array_like, shape (N, 3)
-        Circles (x, y, r) in m.
-    k_rep : float
-        Repulsive gain in m^3/s^2.
-    rho_0 : float
-        Influence distance of one obstacle in m, from its surface.
-
-    Returns
-    -------
-    ndarray, shape (K,)
-        Potential values in m^2/s^2; ``inf`` on or inside an obstacle.
-
-    """
+    """Return :func:`disc_repulsive_potential_at` (Khatib's field) at every point, shape (K,)."""
     discs = _discs(obstacles)
     return np.array([disc_repulsive_potential_at(p, discs, k_rep, 1.0 / rho_0)
                      for p in _points(q)], dtype=np.float64)
@@ -339,54 +297,13 @@ def repulsive_potential(q: npt.ArrayLike, obstacles: npt.ArrayLike, k_rep: float
 
 def repulsive_force(q: npt.ArrayLike, obstacles: npt.ArrayLike, k_rep: float, rho_0: float
                     ) -> FloatArray:
-    """
-    :func:`disc_repulsion_at` at every point.
-
-    Parameters
-    ----------
-    q : array_like, shape (K, 2) or (2,)
-        Robot positions in m, outside every obstacle.
-    obstacles : array_like, shape (N, 3)
-        Circles (x, y, r) in m.
-    k_rep : float
-        Repulsive gain in m^3/s^2.
-    rho_0 : float
-        Influence distance of one obstacle in m, from its surface.
-
-    Returns
-    -------
-    ndarray, shape (K, 2)
-        Force vectors in m/s^2.
-
-    """
+    """Return :func:`disc_repulsion_at` at every point (outside the obstacles), shape (K, 2)."""
     discs = _discs(obstacles)
-    return _as_rows(np.array([disc_repulsion_at(p, discs, k_rep, 1.0 / rho_0)
-                              for p in _points(q)], dtype=np.complex128))
+    return _as_rows([disc_repulsion_at(p, discs, k_rep, 1.0 / rho_0) for p in _points(q)])
 
 
 def resultant_force(q: npt.ArrayLike, goal: npt.ArrayLike, obstacles: npt.ArrayLike,
                     k_att: float, k_rep: float, d_0: float, rho_0: float) -> FloatArray:
-    """
-    Resultant force F = F_att + F_rep (Section II.A, Fig. 1) at every point.
-
-    Parameters
-    ----------
-    q : array_like, shape (K, 2) or (2,)
-        Robot positions in m.
-    goal : array_like, shape (2,)
-        Goal in m.
-    obstacles : array_like, shape (N, 3)
-        Circles (x, y, r) in m.
-    k_att, k_rep : float
-        Attractive (1/s^2) and repulsive (m^3/s^2) gains.
-    d_0, rho_0 : float
-        Influence distances in m of the goal and of one obstacle.
-
-    Returns
-    -------
-    ndarray, shape (K, 2)
-        Force vectors in m/s^2.
-
-    """
+    """Return the resultant F = F_att + F_rep (Section II.A, Fig. 1) at every point, (K, 2)."""
     return (attractive_force(q, goal, k_att, d_0)
             + repulsive_force(q, obstacles, k_rep, rho_0))

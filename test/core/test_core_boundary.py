@@ -256,16 +256,7 @@ def test_grid_fallback_takes_over_from_a_false_verdict(monkeypatch):
         raise Failure(PlanStatus.NO_VALID_PATH, 'no path: a test', verdict=True)
 
     monkeypatch.setattr(boundary.BoundaryWalk, '_follow', false_verdict)
-    scene = BUILTIN_SCENES['u_trap']
-    config = PlannerConfig(world_bounds=scene.world_bounds)
-    result = plan(scene.start, scene.goal, scene.obstacles, config)
-    assert result.success, result.message
-    assert result.escapes[-1].fallback == 'grid'
-    raw = result.raw_path
-    assert clearance(raw, scene.obstacles).min() >= config.safety_margin - 1e-9
-    for a, b in zip(raw[:-1], raw[1:]):
-        assert math.dist(a, b) <= config.step_size + 1e-9
-        assert segment_clearance(a, b, scene.obstacles) >= config.safety_margin - 1e-9
+    check_fallback('u_trap', 'grid')
 
 
 def test_bug2_fallback_when_every_look_ahead_fails(monkeypatch):
@@ -276,13 +267,21 @@ def test_bug2_fallback_when_every_look_ahead_fails(monkeypatch):
     free step towards it.
     """
     monkeypatch.setattr(boundary.BoundaryWalk, 'probe', lambda self, q, reference: None)
-    scene = BUILTIN_SCENES['potential_well']
+    check_fallback('potential_well', 'bug2')
+
+
+def check_fallback(name, fallback):
+    """Plan a built-in scene: reached through ``fallback``, in safe steps of step_size."""
+    scene = BUILTIN_SCENES[name]
     config = PlannerConfig(world_bounds=scene.world_bounds)
     result = plan(scene.start, scene.goal, scene.obstacles, config)
     assert result.success, result.message
-    assert result.escapes[-1].fallback == 'bug2'
+    assert result.escapes[-1].fallback == fallback
     raw = result.raw_path
     assert clearance(raw, scene.obstacles).min() >= config.safety_margin - 1e-9
+    for a, b in zip(raw[:-1], raw[1:]):
+        assert math.dist(a, b) <= config.step_size + 1e-9
+        assert segment_clearance(a, b, scene.obstacles) >= config.safety_margin - 1e-9
 
 
 @pytest.mark.parametrize('name', sorted(BUILTIN_SCENES))
