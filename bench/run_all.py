@@ -1,13 +1,15 @@
 """
 Run every benchmark in order and print the summary the README quotes (``make bench``).
 
-Order: speed, local minima, shortening, optimality, the targets of issue 8, ROS round trip.
+Order: speed, local minima, shortening, optimality, the targets of issue 8, the targets of
+issue 10 on occupancy maps (:mod:`maps`; ``--skip-maps`` leaves them out), ROS round trip.
 The scene set is built once (seeded; 200 solvable random scenes per random group and as many
 unbounded twins, 20 with ``--quick``; 80 U traps; the unsolvable scenes). The improved and
 classic plans are made once, each timed as the minimum of ``--repeats`` runs (3), and shared
 by the local-minimum, shortening, optimality and target parts; the speed part times its own
-runs. The summary (the targets table first) is printed at the end and written to
-``out/bench/summary.txt`` (and ``summary.json``) beside the plots. Times are from this run
+runs. The summary (the targets tables first) is printed at the end and written to
+``out/bench/summary.txt`` (and ``summary.json``; the maps' figures are in ``maps.json``)
+beside the plots. Times are from this run
 only: quote ratios measured in one run, never compare absolute times across runs.
 """
 
@@ -29,6 +31,7 @@ from common import pct
 from common import random_count
 from common import table
 import local_minima
+import maps
 import metrics
 import optimality
 import scene_set
@@ -51,8 +54,9 @@ def _guard(name: str, fn: Callable[[], Dict[str, Any]], failed: List[str]) -> Di
         return {'error': traceback.format_exc(limit=1).strip().splitlines()[-1]}
 
 
-def summary_text(results: Dict[str, Dict[str, Any]], n_random: int, quick: bool) -> str:
-    """Format the final summary block from the parts' results."""
+def summary_text(results: Dict[str, Dict[str, Any]], n_random: int, quick: bool,
+                 map_results: Optional[Dict[str, Any]] = None) -> str:
+    """Format the final summary block from the parts' results (and the maps' part)."""
     lines = [f'apf_dwa_planner benchmark summary ({"QUICK, not for quoting" if quick else "full"}'
              f', {n_random} random scenes per group, {platform.python_version()}, '
              f'{platform.machine()})']
@@ -76,6 +80,12 @@ def summary_text(results: Dict[str, Dict[str, Any]], n_random: int, quick: bool)
             lines.append('  improved failed on: ' + ', '.join(
                 f'{n} ({s})' for n, s, _ in tg['failures'][:8])
                 + (' ...' if len(tg['failures']) > 8 else ''))
+    if map_results:
+        lines.append('')
+        if 'error' in map_results:
+            lines.append(f'Targets of issue 10 (maps): not measured: {map_results["error"]}')
+        else:
+            lines += maps.summary_lines(map_results)
     sp = results.get('speed', {})
     if 'error' not in sp and sp:
         lines += [
@@ -173,6 +183,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser.add_argument('--goals', type=int, default=None,
                         help='goals of the ROS round trip (default 200, 20 with --quick)')
     parser.add_argument('--skip-ros', action='store_true', help='skip the ROS round trip')
+    parser.add_argument('--skip-maps', action='store_true',
+                        help='skip the targets of issue 10 on occupancy maps')
     parser.add_argument('--repeats', type=int, default=3,
                         help='runs per timed plan of the targets, the minimum is kept (3)')
     args = parser.parse_args(argv)
@@ -213,8 +225,14 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     results['targets'] = _guard('targets', lambda: dict(targets.run(
         scenes, out=folder, timing=timing, rows=rows), repeats=args.repeats), failed)
 
+    map_results: Dict[str, Any] = {}
+    if not args.skip_maps:
+        _section('f. targets of issue 10 on occupancy maps')
+        map_results = _guard('maps', lambda: maps.run(
+            quick=args.quick, out=folder, seed=args.seed), failed)
+
     if not args.skip_ros:
-        _section('f. ROS round trip')
+        _section('g. ROS round trip')
 
         def round_trip() -> Dict[str, Any]:
             import ros_roundtrip  # rclpy is imported only when the round trip runs
@@ -225,12 +243,12 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         if 'error' in results['ros_roundtrip'] and 'ros_roundtrip' not in failed:
             failed.append('ros_roundtrip')
 
-    text = summary_text(results, n_random, args.quick)
+    text = summary_text(results, n_random, args.quick, map_results)
     _section('SUMMARY')
     print(text)
     (folder / 'summary.txt').write_text(text + '\n')
     (folder / 'summary.json').write_text(json.dumps(_jsonable(results), indent=1) + '\n')
-    plots = [p for r in results.values() for p in r.get('plots', [])]
+    plots = [p for r in (*results.values(), map_results) for p in r.get('plots', [])]
     print(f'\nplots ({len(plots)}) in {folder}:')
     for p in plots:
         print(f'  {p}')

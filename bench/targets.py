@@ -92,11 +92,19 @@ def raw_figures(ok: Sequence[BenchScene], raw_ratio: Dict[str, float]) -> Dict[s
             'raw_max': stats(raw_ratio.values())['max']}
 
 
-def verdict(key: str, value: float) -> Optional[bool]:
-    """Return whether ``value`` meets the target ``key`` (None when it is NaN)."""
-    op, bound = TARGETS[key]
+def verdict(key: str, value: float,
+            targets: Optional[Dict[str, Tuple[str, float]]] = None) -> Optional[bool]:
+    """
+    Return whether ``value`` meets the target ``key`` (None when it is NaN).
+
+    ``targets`` is the table of comparisons (``'>='``, ``'<='`` or ``'<'``) and bounds,
+    :data:`TARGETS` (issue 8) by default; :mod:`maps` passes those of issue 10.
+    """
+    op, bound = (TARGETS if targets is None else targets)[key]
     if value is None or (isinstance(value, float) and np.isnan(value)):
         return None
+    if op == '<':
+        return bool(value < bound)
     return bool(value >= bound - 1e-12) if op == '>=' else bool(value <= bound + 1e-12)
 
 
