@@ -18,7 +18,9 @@ setup(
         ('share/' + package_name + '/config', glob('config/*.yaml')),
         ('share/' + package_name + '/apf_dwa_msgs_notes',
          [path for path in glob('apf_dwa_msgs_notes/*') if os.path.isfile(path)]),
+        ('share/' + package_name + '/maps', glob('apf_dwa_planner/tools/data/*')),
     ],
+    package_data={'apf_dwa_planner.tools': ['data/*.yaml', 'data/*.pgm']},
     install_requires=['setuptools', 'numpy', 'pyyaml'],
     extras_require={
         'plot': ['matplotlib'],

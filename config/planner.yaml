@@ -38,6 +38,11 @@ apf_dwa_planner:
     # point), optimal (shortest subsequence), taut (optimal pulled taut, vertices off the raw
     # points). string: one of: paper, farthest, optimal, taut
     shortening: 'paper'
+    # Escape from local minima: auto (boundary among circles, navigation on a map), boundary
+    # (round the obstacles, Bug2 family, with the score G), navigation (down the navigation
+    # function of a grid, APF again where it makes headway). string: one of: auto, boundary,
+    # navigation
+    escape: 'auto'
     # A local minimum is declared when a step returns within step_size/2 of one of this many
     # previous points. integer: 2 to 100000
     oscillation_window: 20
@@ -54,5 +59,11 @@ apf_dwa_planner:
     # Planning method: improved (APF with the boundary-following escape) or classic (plain APF,
     # fails at a local minimum). string: one of: improved, classic
     method: 'improved'
-    # Replan to the active goal and publish again when the obstacles change. bool
+    # Replan to the active goal and publish again when the obstacles (markers,
+    # static_obstacles, the map) change. bool
     replan_on_obstacle_change: true
+    # A cell of the map (nav_msgs/OccupancyGrid on map) whose occupancy value (0..100, percent)
+    # is at or above this is an obstacle; below it the cell is free. integer: 1 to 100
+    occupied_threshold: 65
+    # Whether the unknown cells (-1) of the map are obstacles; false: they are free. bool
+    unknown_is_obstacle: true

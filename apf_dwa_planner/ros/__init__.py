@@ -5,8 +5,8 @@ The ROS 2 layer: the planner node, its parameters, message conversions and the o
   ``planner`` executable).
 * :mod:`~apf_dwa_planner.ros.parameters`: the node's parameter schema and its owner.
 * :mod:`~apf_dwa_planner.ros.conversions`, :mod:`~apf_dwa_planner.ros.markers`,
-  :mod:`~apf_dwa_planner.ros.status`: messages to and from plain values, the obstacle
-  store, the ``planning_status`` message.
+  :mod:`~apf_dwa_planner.ros.status`: messages to and from plain values (poses, paths,
+  circles, maps), the obstacle store, the ``planning_status`` message.
 * :mod:`~apf_dwa_planner.ros.client`: :class:`PlannerProcess` and :class:`PlannerClient`.
 
 The interface (topics, QoS, frames, services, parameters) is described once, in

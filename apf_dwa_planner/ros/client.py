@@ -3,7 +3,7 @@ The one ROS client of the project: the planner as a process, and a client node t
 
 :class:`PlannerProcess` starts the installed ``planner`` executable (found as ``ros2 run``
 finds it) with its output in files; :class:`PlannerClient` owns an rclpy node that publishes
-obstacles, starts and goals, calls the ``plan`` service and the parameter services, and
+obstacles, maps, starts and goals, calls the ``plan`` service and the parameter services, and
 collects ``raw_path``, ``optimized_path`` and ``planning_status``. Every wait is bounded: the
 client spins only inside its own waits (or its node sits in an executor the caller spins),
 and a wait that runs out raises :class:`TimeoutError`. The demo, the benchmark, the tests and
@@ -23,6 +23,14 @@ A planner process and a client in a ROS domain of their own::
                                             lambda a: a.values['obstacles'] == '1')
             print(answer.status, answer.message, answer.optimized.shape)
 
+A map (cell values as in ``nav_msgs/OccupancyGrid``, row 0 at the origin) instead::
+
+            scene = apf_dwa_planner.tools.maps.room_with_door()
+            map_stamp = client.set_map(scene.values, scene.resolution, scene.origin)
+            client.set_start(*scene.start)
+            stamp = client.send_goal(*scene.goal)
+            answer = client.wait_for_answer(stamp, 10.0, client.uses_map(map_stamp))
+
 """
 
 from __future__ import annotations
@@ -35,21 +43,25 @@ from apf_dwa_planner.ros.answers import Answer
 from apf_dwa_planner.ros.answers import make_answer
 from apf_dwa_planner.ros.answers import OutputLog
 from apf_dwa_planner.ros.conversions import goal_msg
+from apf_dwa_planner.ros.conversions import map_msg
 from apf_dwa_planner.ros.conversions import parameter_msg
 from apf_dwa_planner.ros.conversions import ParameterInput
 from apf_dwa_planner.ros.conversions import path_from_msg
 from apf_dwa_planner.ros.conversions import plan_request
 from apf_dwa_planner.ros.conversions import Stamp
+from apf_dwa_planner.ros.conversions import stamp_text
 from apf_dwa_planner.ros.markers import obstacles_to_markers
 from apf_dwa_planner.ros.parameters import NODE_NAME
 from apf_dwa_planner.ros.process import planner_command
 from apf_dwa_planner.ros.process import PlannerExited
 from apf_dwa_planner.ros.process import PlannerProcess
+from apf_dwa_planner.ros.qos import MAP_QOS
 from apf_dwa_planner.ros.qos import reliable_qos
 from apf_dwa_planner.ros.services import ServiceCaller
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from geometry_msgs.msg import PoseWithCovarianceStamped
+from nav_msgs.msg import OccupancyGrid
 from nav_msgs.msg import Path as PathMsg
 from nav_msgs.srv import GetPlan
 import numpy as np
@@ -58,6 +70,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import Executor
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 from visualization_msgs.msg import MarkerArray
 
 __all__ = ['Answer', 'ParameterInput', 'PlannerClient', 'PlannerExited', 'PlannerProcess',
@@ -96,11 +109,16 @@ class PlannerClient(ServiceCaller):
         Default frame of goals, starts, obstacles and service requests.
     latched_obstacles : bool
         Publish obstacles reliable + transient local (they reach both obstacle
-        subscriptions of the node and late joiners), else volatile.
+        subscriptions of the node and late joiners), else volatile. Maps are always
+        published reliable + transient local, depth 1, as map_server does.
     depth : int
         History depth of every publisher and subscription.
     process : PlannerProcess, optional
         The planner process; a wait fails at once with :class:`PlannerExited` when it ends.
+    signal_handlers : bool
+        Whether a new context installs rclpy's signal handlers. ``False`` leaves Ctrl-C a
+        :class:`KeyboardInterrupt` for the caller (a command-line tool that stops its own
+        processes).
 
     """
 
@@ -108,11 +126,13 @@ class PlannerClient(ServiceCaller):
                  node_name: str = 'apf_dwa_client', executor: Optional[Executor] = None,
                  domain: Optional[int] = None, planner_name: str = NODE_NAME,
                  frame_id: str = 'map', latched_obstacles: bool = True, depth: int = DEPTH,
-                 process: Optional[PlannerProcess] = None) -> None:
+                 process: Optional[PlannerProcess] = None, signal_handlers: bool = True
+                 ) -> None:
         self._owns_context = context is None
         if context is None:
             context = Context()
-            rclpy.init(context=context, domain_id=domain)
+            options = SignalHandlerOptions.ALL if signal_handlers else SignalHandlerOptions.NO
+            rclpy.init(context=context, domain_id=domain, signal_handler_options=options)
         self.context: Context = context
         node = rclpy.create_node(node_name, context=context, namespace=namespace)
         self._owns_executor = executor is None
@@ -129,6 +149,7 @@ class PlannerClient(ServiceCaller):
             MarkerArray, 'obstacles', latched if latched_obstacles else volatile)
         # A transient-local publisher matches both obstacle subscriptions of the node.
         self._obstacle_matches = 2 if latched_obstacles else 1
+        self.map_publisher = self.node.create_publisher(OccupancyGrid, 'map', MAP_QOS)
         self.outputs = OutputLog()
         self.statuses = self.outputs.statuses
         self.raw_paths = self.outputs.raw_paths
@@ -189,6 +210,7 @@ class PlannerClient(ServiceCaller):
         def ready() -> bool:
             return (self.goal_publisher.get_subscription_count() >= 1
                     and self.start_publisher.get_subscription_count() >= 1
+                    and self.map_publisher.get_subscription_count() >= 1
                     and self.obstacle_publisher.get_subscription_count()
                     >= self._obstacle_matches
                     and self.status_subscription.get_publisher_count() >= 1
@@ -232,6 +254,63 @@ class PlannerClient(ServiceCaller):
         msg = markers if isinstance(markers, MarkerArray) else MarkerArray(
             markers=list(markers))
         self.obstacle_publisher.publish(msg)
+
+    def set_map(self, values: npt.ArrayLike, resolution: float,
+                origin: Sequence[float] = (0.0, 0.0, 0.0), frame_id: Optional[str] = None,
+                *, stamp: Optional[Stamp] = None) -> Stamp:
+        """
+        Publish a map on ``map`` (latched: the planner gets it whenever it starts).
+
+        Parameters
+        ----------
+        values : array_like of int, shape (rows, cols)
+            ``nav_msgs/OccupancyGrid`` cell values: -1 unknown, 0..100 occupancy in percent
+            (the planner's ``occupied_threshold`` and ``unknown_is_obstacle`` decide which
+            are obstacles); row 0 at the origin, column 0 at its side. Copied as given (the
+            planner checks them).
+        resolution : float
+            Cell side in m.
+        origin : sequence of float
+            ``(x, y, yaw)`` of cell (0, 0)'s outer corner in m, m and rad.
+        frame_id : str, optional
+            Frame of the map; :attr:`frame_id` by default.
+        stamp : tuple of int, optional
+            ``header.stamp``; :meth:`next_stamp` by default.
+
+        Returns
+        -------
+        tuple of int
+            The map's stamp: the planner's statuses carry it as ``map_stamp`` once they use
+            this map (see :meth:`uses_map`).
+
+        """
+        key = self.next_stamp() if stamp is None else (int(stamp[0]), int(stamp[1]))
+        frame = self.frame_id if frame_id is None else frame_id
+        self.publish_map(map_msg(values, resolution, origin, frame, key))
+        return key
+
+    def publish_map(self, msg: OccupancyGrid) -> None:
+        """Publish an ``OccupancyGrid`` as it is (also a malformed one), on ``map``."""
+        self.map_publisher.publish(msg)
+
+    @staticmethod
+    def uses_map(stamp: Optional[Stamp]) -> Callable[[Answer], bool]:
+        """
+        Return a predicate for :meth:`wait_for_answer`: the answer used the map of ``stamp``.
+
+        Parameters
+        ----------
+        stamp : tuple of int or None
+            What :meth:`set_map` returned; ``None`` for an answer without a map.
+
+        Returns
+        -------
+        callable
+            ``answer -> bool``, true when the status's ``map_stamp`` is that stamp.
+
+        """
+        expected = 'none' if stamp is None else stamp_text(stamp)
+        return lambda answer: answer.values.get('map_stamp') == expected
 
     def set_start(self, x: float, y: float, frame_id: Optional[str] = None) -> None:
         """

@@ -1,9 +1,11 @@
 """
-The ROS 2 node ``apf_dwa_planner``: goals and obstacle markers in, paths and status out.
+The ROS 2 node ``apf_dwa_planner``: goals, obstacle markers and a map in, paths and status out.
 
 :class:`PlannerNode` is wiring only: it subscribes, publishes, serves ``plan``, keeps the
-state (current start, obstacle store, active goal) and reports, while its parameters belong
-to :class:`~apf_dwa_planner.ros.parameters.NodeParameters` and every plan is one call of
+state (current start, obstacle store, the map and its distance transform, active goal) and
+reports, while its parameters belong to
+:class:`~apf_dwa_planner.ros.parameters.NodeParameters`, a map message becomes the core's map
+in :mod:`~apf_dwa_planner.ros.conversions`, and every plan is one call of
 :func:`apf_dwa_planner.core.plan`. :func:`main` is the ``planner`` executable. The interface
 (topics, QoS, frames, stamps, failure semantics, services, parameters) is described once, in
 the message contract: ``apf_dwa_msgs_notes/README.md``.
@@ -14,15 +16,20 @@ from __future__ import annotations
 from dataclasses import dataclass
 import signal
 import sys
-from typing import FrozenSet, List, Optional, Tuple
+import time
+from typing import Dict, FrozenSet, List, Optional, Tuple
 
 from apf_dwa_planner.core import plan
 from apf_dwa_planner.core import PlanResult
+from apf_dwa_planner.core.grid import PreparedMap
+from apf_dwa_planner.ros.conversions import map_values
+from apf_dwa_planner.ros.conversions import MapValues
 from apf_dwa_planner.ros.conversions import orientation_note
 from apf_dwa_planner.ros.conversions import path_to_msg
 from apf_dwa_planner.ros.conversions import pose_problem
 from apf_dwa_planner.ros.conversions import pose_xy
 from apf_dwa_planner.ros.conversions import stamp_is_zero
+from apf_dwa_planner.ros.conversions import stamp_text
 from apf_dwa_planner.ros.conversions import unit_quaternion
 from apf_dwa_planner.ros.markers import MarkerStore
 from apf_dwa_planner.ros.parameters import NODE_NAME
@@ -30,12 +37,14 @@ from apf_dwa_planner.ros.parameters import NodeParameters
 from apf_dwa_planner.ros.parameters import NodeSettings
 from apf_dwa_planner.ros.parameters import ParameterError
 from apf_dwa_planner.ros.qos import GOAL_QOS
+from apf_dwa_planner.ros.qos import MAP_QOS
 from apf_dwa_planner.ros.qos import OBSTACLE_LATCHED_QOS
 from apf_dwa_planner.ros.qos import OBSTACLE_VOLATILE_QOS
 from apf_dwa_planner.ros.qos import OUTPUT_QOS
 from apf_dwa_planner.ros.startup import init_error_line
 from apf_dwa_planner.ros.startup import spin
 from apf_dwa_planner.ros.status import format_point
+from apf_dwa_planner.ros.status import NO_MAP
 from apf_dwa_planner.ros.status import refusal_status
 from apf_dwa_planner.ros.status import result_status
 from apf_dwa_planner.ros.status import ResultCode
@@ -45,6 +54,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from geometry_msgs.msg import PoseWithCovarianceStamped
 from geometry_msgs.msg import Quaternion
+from nav_msgs.msg import OccupancyGrid
 from nav_msgs.msg import Path
 from nav_msgs.srv import GetPlan
 import numpy as np
@@ -67,6 +77,9 @@ FloatArray = npt.NDArray[np.float64]
 
 WARN_THROTTLE_S = 5.0
 """Smallest interval in s between two warnings about ignored or rejected markers."""
+
+LONGEST_ARRIVAL_S = 3600.0
+"""A reception time further in the past (or in the future) is taken as a clock mismatch."""
 
 
 @dataclass(frozen=True)
@@ -124,13 +137,19 @@ class PlannerNode(Node):
         self._obstacles: Optional[FloatArray] = None
         self._goal: Optional[ActiveGoal] = None
         self._last_obstacle_bytes = b''
+        self._map_values: Optional[MapValues] = None
+        self._map: Optional[PreparedMap] = None
 
         self._raw_pub = self.create_publisher(Path, 'raw_path', OUTPUT_QOS)
         self._optimized_pub = self.create_publisher(Path, 'optimized_path', OUTPUT_QOS)
         self._status_pub = self.create_publisher(DiagnosticArray, 'planning_status',
                                                  OUTPUT_QOS)
-        # The executor serves ready subscriptions in creation order: obstacles and the start
-        # that arrived together with a goal are applied before the goal is planned.
+        # The executor serves ready subscriptions in creation order: a map, obstacles and
+        # the start that arrived together with a goal are applied before the goal is planned.
+        # rclpy passes the message info (its reception time) to a two-argument callback;
+        # its annotation knows only the one-argument kind.
+        self.create_subscription(OccupancyGrid, 'map', self._on_map,  # type: ignore[arg-type]
+                                 MAP_QOS)
         quiet = SubscriptionEventCallbacks(
             incompatible_qos=self._on_incompatible_obstacle_qos, use_default_callbacks=False)
         self.create_subscription(MarkerArray, 'obstacles', self._on_obstacle_bytes,
@@ -161,13 +180,35 @@ class PlannerNode(Node):
         """Return the start ``(x, y)`` in m of the next plan."""
         return self._start
 
+    @property
+    def prepared_map(self) -> Optional[PreparedMap]:
+        """Return the map plans use (with its distance transform), ``None`` before one."""
+        return self._map
+
+    @property
+    def map_values(self) -> Optional[MapValues]:
+        """Return the content of the last accepted map message, ``None`` before one."""
+        return self._map_values
+
     def _on_parameters_set(self, old: NodeSettings, new: NodeSettings,
                            names: FrozenSet[str]) -> None:
-        """Follow an applied parameter set: a new ``start``, or an obstacle change."""
+        """Follow an applied parameter set: a new ``start``, an obstacle or map rule change."""
         if 'start' in names:
             self._start = new.start
+        changed = False
         if not np.array_equal(old.static_obstacles, new.static_obstacles):
             self._obstacles = None
+            changed = True
+        if old.map_rule != new.map_rule and self._map_values is not None:
+            began = time.perf_counter()
+            self._map = self._prepare(self._map_values)
+            self.get_logger().info(
+                f'map re-derived for occupied_threshold={new.occupied_threshold}, '
+                f'unknown_is_obstacle={new.unknown_is_obstacle}: '
+                f'{self._map_values.describe()} ready in '
+                f'{1000.0 * (time.perf_counter() - began):.0f} ms')
+            changed = True
+        if changed:
             self._replan_if_active()
 
     # ----------------------------------------------------------------------------------
@@ -217,6 +258,69 @@ class PlannerNode(Node):
             return
         self._start = pose_xy(msg.pose.pose)
         self.get_logger().info(f'start set to {format_point(self._start)} by initialpose')
+
+    def _on_map(self, msg: OccupancyGrid, info: Dict[str, object]) -> None:
+        """Take a map from the subscription, with the time the middleware received it."""
+        received = info.get('received_timestamp') if isinstance(info, dict) else None
+        self.apply_map(msg, received if isinstance(received, int) else None)
+
+    def apply_map(self, msg: OccupancyGrid, received_ns: Optional[int] = None) -> bool:
+        """
+        Check a map and plan on it from now on; replan to the active goal when it changed.
+
+        The map is checked whole (:func:`~apf_dwa_planner.ros.conversions.map_values`, the
+        size before any array is made), its cells become obstacles by ``occupied_threshold``
+        and ``unknown_is_obstacle``, and its distance transform is computed once, here, for
+        every later plan. A refused map leaves the previous one in use and logs one warning
+        line naming the problem; an accepted one logs one info line with the time from its
+        arrival to ready. A map identical to the one in use (cells, resolution, origin)
+        changes nothing.
+
+        Parameters
+        ----------
+        msg : nav_msgs.msg.OccupancyGrid
+            The map.
+        received_ns : int, optional
+            When the middleware received it (system clock, ns since the epoch); the time
+            is measured from this call when omitted.
+
+        Returns
+        -------
+        bool
+            Whether the map was accepted (also when it was the one in use).
+
+        """
+        began_ns = time.time_ns()
+        if received_ns is None or not (
+                0 <= began_ns - received_ns <= LONGEST_ARRIVAL_S * 1e9):
+            received_ns = began_ns
+        settings = self.settings
+        try:
+            values = map_values(msg, settings.frame_id)
+            if values.same_map(self._map_values):
+                self._map_values = values
+                self.get_logger().debug(f'map {values.describe()} unchanged')
+                return True
+            prepared = self._prepare(values)
+        except (ValueError, MemoryError) as error:
+            kept = (f'keeping the previous map ({self._map_values.describe()})'
+                    if self._map_values is not None else 'no map in use')
+            self.get_logger().warning(f'map refused: {error}; {kept}')
+            return False
+        self._map_values, self._map = values, prepared
+        x, y, yaw = values.origin
+        frame = (f'frame {values.frame_id!r}' if values.frame_id
+                 else f'empty frame taken as {settings.frame_id!r}')
+        self.get_logger().info(
+            f'map {values.describe()}, origin ({x:.3f}, {y:.3f}, yaw {yaw:.4f}) ({frame}) '
+            f'ready in {(time.time_ns() - received_ns) / 1e6:.0f} ms')
+        self._replan_if_active()
+        return True
+
+    def _prepare(self, values: MapValues) -> PreparedMap:
+        """Return the core's map of ``values`` under the rule in force, its distance transform."""
+        threshold, unknown = self.settings.map_rule
+        return PreparedMap(values.occupancy(threshold, unknown))
 
     def _on_obstacle_bytes(self, data: bytes) -> None:
         """
@@ -329,10 +433,11 @@ class PlannerNode(Node):
     def _run_plan(self, start: Tuple[float, float], goal: Tuple[float, float]) -> PlanResult:
         """One call of the core with the settings and obstacles in force."""
         return plan(start=start, goal=goal, obstacles=self.obstacles(),
-                    config=self.settings.config, method=self.settings.method)
+                    config=self.settings.config, method=self.settings.method,
+                    grid=self._map)
 
     def _replan_if_active(self) -> None:
-        """Replan to the active goal after an obstacle change, if enabled."""
+        """Replan to the active goal after an obstacle or map change, if enabled."""
         if self._goal is not None and self.settings.replan_on_obstacle_change:
             self._plan_active('replan')
 
@@ -358,8 +463,11 @@ class PlannerNode(Node):
     def _report_result(self, result: PlanResult, header: Header, start: Tuple[float, float],
                        goal: Tuple[float, float], note: str, trigger: Trigger) -> None:
         """Publish the status of a core result and log one line."""
-        msg, line = result_status(header, result, note, trigger, start, goal,
-                                  len(self.obstacles()))
+        values = self._map_values
+        msg, line = result_status(
+            header, result, note, trigger, start, goal, len(self.obstacles()),
+            NO_MAP if values is None else values.describe(),
+            NO_MAP if values is None else stamp_text(values.stamp))
         self._status_pub.publish(msg)
         if result.success:
             self.get_logger().info(line)

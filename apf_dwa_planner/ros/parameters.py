@@ -68,7 +68,16 @@ NODE_PARAMETERS: Tuple[ParameterSpec, ...] = (
         '(plain APF, fails at a local minimum)', choices=tuple(METHODS)),
     ParameterSpec(
         'replan_on_obstacle_change', 'bool', True,
-        'Replan to the active goal and publish again when the obstacles change'),
+        'Replan to the active goal and publish again when the obstacles (markers, '
+        'static_obstacles, the map) change'),
+    ParameterSpec(
+        'occupied_threshold', 'integer', 65,
+        'A cell of the map (nav_msgs/OccupancyGrid on map) whose occupancy value (0..100, '
+        'percent) is at or above this is an obstacle; below it the cell is free',
+        minimum=1, maximum=100),
+    ParameterSpec(
+        'unknown_is_obstacle', 'bool', True,
+        'Whether the unknown cells (-1) of the map are obstacles; false: they are free'),
 )
 """Rows of the parameters that belong to the node, not to the planning core."""
 
@@ -110,7 +119,12 @@ class NodeSettings:
     method : str
         ``'improved'`` or ``'classic'``.
     replan_on_obstacle_change : bool
-        Whether an obstacle change triggers a replan to the active goal.
+        Whether an obstacle change (markers, ``static_obstacles``, the map) triggers a
+        replan to the active goal.
+    occupied_threshold : int
+        A map cell whose value is at or above it is an obstacle (1..100).
+    unknown_is_obstacle : bool
+        Whether unknown map cells (-1) are obstacles.
 
     """
 
@@ -120,15 +134,25 @@ class NodeSettings:
     static_obstacles: FloatArray = dataclasses.field(compare=False)
     method: str
     replan_on_obstacle_change: bool
+    occupied_threshold: int = 65
+    unknown_is_obstacle: bool = True
+
+    def _key(self) -> Tuple[object, ...]:
+        """Every field but the obstacle array, for comparisons."""
+        return (self.config, self.frame_id, self.start, self.method,
+                self.replan_on_obstacle_change, self.occupied_threshold,
+                self.unknown_is_obstacle)
+
+    @property
+    def map_rule(self) -> Tuple[int, bool]:
+        """Return how map cells become obstacles: ``(occupied_threshold, unknown_is_obstacle)``."""
+        return (self.occupied_threshold, self.unknown_is_obstacle)
 
     def __eq__(self, other: object) -> bool:
         """Compare every field, the obstacle arrays by value."""
         if not isinstance(other, NodeSettings):
             return NotImplemented
-        return (self.config, self.frame_id, self.start, self.method,
-                self.replan_on_obstacle_change) == (
-            other.config, other.frame_id, other.start, other.method,
-            other.replan_on_obstacle_change) and np.array_equal(
+        return self._key() == other._key() and np.array_equal(
             self.static_obstacles, other.static_obstacles)
 
     __hash__ = None  # type: ignore[assignment]
@@ -190,8 +214,9 @@ def value_problem(spec: ParameterSpec, value: Value) -> Optional[str]:
     hold real numbers, not bools, bytes or strings). Node rows: the row's
     :meth:`ParameterSpec.check`, and ``frame_id`` is not empty, ``start`` is a point and
     ``static_obstacles`` are circles the core accepts (within +-``MAX_COORDINATE`` = 1e9 m,
-    radii > 0). The core rows' ranges and cross-field rules are :class:`PlannerConfig`'s,
-    applied by :func:`build_settings`.
+    radii > 0); ``occupied_threshold`` is an integer in 1..100 (its row's range: 0 would make
+    every free cell an obstacle) and ``unknown_is_obstacle`` a bool. The core rows' ranges
+    and cross-field rules are :class:`PlannerConfig`'s, applied by :func:`build_settings`.
 
     Parameters
     ----------
@@ -318,7 +343,9 @@ def build_settings(values: Mapping[str, Value], changed: Optional[FrozenSet[str]
         config=config, frame_id=str(values['frame_id']),
         start=(float(start[0]), float(start[1])),  # type: ignore[index]
         static_obstacles=obstacles, method=str(values['method']),
-        replan_on_obstacle_change=bool(values['replan_on_obstacle_change']))
+        replan_on_obstacle_change=bool(values['replan_on_obstacle_change']),
+        occupied_threshold=int(values['occupied_threshold']),  # type: ignore[call-overload]
+        unknown_is_obstacle=bool(values['unknown_is_obstacle']))
 
 
 ChangeCallback = Callable[[NodeSettings, NodeSettings, FrozenSet[str]], None]

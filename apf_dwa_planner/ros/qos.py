@@ -47,3 +47,7 @@ OBSTACLE_LATCHED_QOS = reliable_qos(OBSTACLE_DEPTH, latched=True)
 
 OBSTACLE_VOLATILE_QOS = reliable_qos(OBSTACLE_DEPTH, latched=False)
 """QoS of the obstacle subscription that matches volatile publishers."""
+
+MAP_QOS = reliable_qos(1, latched=True)
+"""QoS of ``map`` (subscription and the client's publisher): what map_server and
+slam_toolbox publish, so a map latched before or after the node starts is received."""

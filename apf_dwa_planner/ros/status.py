@@ -124,9 +124,14 @@ def format_point(xy: Sequence[float]) -> str:
     return f'({xy[0]:.3f}, {xy[1]:.3f})'
 
 
+NO_MAP = 'none'
+"""Value of the ``map`` and ``map_stamp`` keys when no map is in use."""
+
+
 def result_status(header: Header, result: PlanResult, note: str, trigger: Trigger,
-                  start: Sequence[float], goal: Sequence[float],
-                  obstacles: int) -> Tuple[DiagnosticArray, str]:
+                  start: Sequence[float], goal: Sequence[float], obstacles: int,
+                  map_description: str = NO_MAP,
+                  map_stamp: str = NO_MAP) -> Tuple[DiagnosticArray, str]:
     """
     Build the status of a plan.
 
@@ -144,6 +149,10 @@ def result_status(header: Header, result: PlanResult, note: str, trigger: Trigge
         The ``(x, y)`` planned between, in m.
     obstacles : int
         Number of circles planned around.
+    map_description : str
+        The map planned on, e.g. ``'1700 x 1000 cells at 0.05 m'``; ``'none'`` without one.
+    map_stamp : str
+        Its ``header.stamp`` as ``'sec.nanosec'``; ``'none'`` without a map.
 
     Returns
     -------
@@ -167,6 +176,8 @@ def result_status(header: Header, result: PlanResult, note: str, trigger: Trigge
         ('start', format_point(start)),
         ('goal', format_point(goal)),
         ('obstacles', str(obstacles)),
+        ('map', map_description),
+        ('map_stamp', map_stamp),
     ]
     msg = status_array(header, result.success, code, message, values)
     return msg, f'{trigger} {code} in {ms:.1f} ms: {message}'
@@ -193,7 +204,8 @@ def refusal_status(header: Header, code: ResultCode, reason: str, method: str,
     Returns
     -------
     msg : diagnostic_msgs.msg.DiagnosticArray
-        The status (lengths ``nan``, no ``start``, ``goal`` or ``obstacles`` keys).
+        The status (lengths ``nan``, no ``start``, ``goal``, ``obstacles`` or ``map``
+        keys).
     line : str
         The log line, for example ``goal FRAME_MISMATCH: goal is in frame 'odom' ...``.
 

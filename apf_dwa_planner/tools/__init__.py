@@ -1,11 +1,17 @@
 """
 The tools layer: everything a user or a developer runs around the planner, but not the planner.
 
-* :mod:`~apf_dwa_planner.tools.cli`: ``apf-dwa-plan``, one scene planned offline (no ROS).
+* :mod:`~apf_dwa_planner.tools.cli`: ``apf-dwa-plan``, one scene planned offline (no ROS),
+  on a map_server map too (:mod:`~apf_dwa_planner.tools.map_input`).
 * :mod:`~apf_dwa_planner.tools.demo`: ``make demo``, the built-in scenes through the ROS node,
-  with :mod:`~apf_dwa_planner.tools.demo_session` (the ROS side) and
-  :mod:`~apf_dwa_planner.tools.demo_report` (comparison with the core, table, pictures).
-* :mod:`~apf_dwa_planner.tools.plotting`: paper-style pictures of plans.
+  with :mod:`~apf_dwa_planner.tools.demo_session` (the ROS side),
+  :mod:`~apf_dwa_planner.tools.demo_report` (comparison with the core, table, pictures) and
+  :mod:`~apf_dwa_planner.tools.demo_maps` (the map scenes).
+* :mod:`~apf_dwa_planner.tools.plotting`: paper-style pictures of plans, with
+  :mod:`~apf_dwa_planner.tools.map_layer` (the occupancy grid under the paths).
+* :mod:`~apf_dwa_planner.tools.map_io`: map_server maps (YAML + PGM/PNG) read by map_server's
+  rules, with :mod:`~apf_dwa_planner.tools.images` (the image codecs, no imaging library);
+  the example office map in ``tools/data``.
 * :mod:`~apf_dwa_planner.tools.scene_io`: scene files (YAML, JSON) and the one validation of
   planner parameter overrides (:func:`~apf_dwa_planner.tools.scene_io.planner_config`).
 * :mod:`~apf_dwa_planner.tools.scenes`, :mod:`~apf_dwa_planner.tools.reference` (with

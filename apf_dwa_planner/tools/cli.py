@@ -8,17 +8,28 @@ Examples
     apf-dwa-plan --list
     apf-dwa-plan u_trap --method both --png u_trap.png
     apf-dwa-plan scenes/u_trap.yaml --shortening farthest --set step_size=0.05 --json
+    apf-dwa-plan --map example --method both --png office.png
+    apf-dwa-plan --map office.yaml --start 28.6 15.7 --goal 12.1 18.8 --unknown-free
+
+``--map`` plans on a map_server map (YAML and PGM/PNG, read by map_server's rules, see
+:mod:`~apf_dwa_planner.tools.map_io`); ``example`` is the office shipped with the package,
+with a start and a goal of its own. Its cells become obstacles by the node's rule
+(``--occupied-threshold``, default 65; unknown cells are obstacles unless
+``--unknown-free``). With a scene as well, the scene's circles, world bounds and parameters
+join the map; ``--start`` and ``--goal`` replace a scene's own.
 
 Exit codes: 0 when the plan succeeded (with ``--method both``: when the improved method
 succeeded; the classic method is the baseline and is expected to fail on trap scenes),
-1 on a planning failure, 2 on bad input (unknown scene, bad file, bad option value). Bad
+1 on a planning failure, 2 on bad input (unknown scene, bad file or map, bad option value). Bad
 input is reported on one line, ``apf-dwa-plan: error: ...``; ``--help`` shows the usage.
 
 ``--json`` prints one object: ``scene`` and the result of :func:`result_to_dict` (with
 ``--method both``, one such result under ``classic`` and one under ``improved``). Units are
 in the key names (``raw_length_m``, ``planning_time_ms``; the node's ``planning_status``
 uses ``planning_time_ms`` too) and coordinates and lengths are rounded to 1e-9 m, so the
-numbers carry no float noise (``0.3``, not ``0.30000000000000004``).
+numbers carry no float noise (``0.3``, not ``0.30000000000000004``). With ``--map`` the
+object has a ``map`` entry too (file, size, resolution, origin, the rule, ``prepare_time_ms``:
+reading and preparing the map, which ``planning_time_ms`` does not include).
 
 """
 
@@ -29,13 +40,18 @@ import json
 import math
 from pathlib import Path
 import sys
-from typing import Callable, Dict, List, Literal, NoReturn, Optional, Sequence, Tuple, Union
+from typing import (Callable, cast, Dict, List, Literal, NoReturn, Optional, Sequence, Tuple,
+                    Union)
 
 from apf_dwa_planner.core import CORE_PARAMETERS
 from apf_dwa_planner.core import plan
 from apf_dwa_planner.core import PlannerConfig
 from apf_dwa_planner.core import PlanResult
 from apf_dwa_planner.core import SHORTENING_MODES
+from apf_dwa_planner.tools.map_input import load_map_input
+from apf_dwa_planner.tools.map_input import map_scene
+from apf_dwa_planner.tools.map_input import MapInput
+from apf_dwa_planner.tools.map_input import with_endpoints
 from apf_dwa_planner.tools.scene_io import load_scene
 from apf_dwa_planner.tools.scene_io import ParameterValueError
 from apf_dwa_planner.tools.scene_io import scene_config
@@ -291,14 +307,33 @@ def build_parser() -> ToolParser:
     parser.add_argument('--png', metavar='FILE', default=None,
                         help='also draw the scene and the path(s) into this PNG file')
     parser.add_argument('--list', action='store_true', help='list the built-in scenes')
+    maps = parser.add_argument_group('occupancy maps')
+    maps.add_argument('--map', metavar='YAML', default=None,
+                      help="plan on a map_server map (its YAML file; 'example': the office "
+                           'shipped with the package)')
+    maps.add_argument('--start', nargs=2, type=float, metavar=('X', 'Y'), default=None,
+                      help="start in m (needed with --map, but for 'example'; replaces a "
+                           "scene's)")
+    maps.add_argument('--goal', nargs=2, type=float, metavar=('X', 'Y'), default=None,
+                      help="goal in m (needed with --map, but for 'example'; replaces a "
+                           "scene's)")
+    maps.add_argument('--occupied-threshold', type=int, default=None, metavar='N',
+                      help='a map value (0..100) at or above N is an obstacle (default: 65, '
+                           "the node's occupied_threshold)")
+    maps.add_argument('--unknown-free', action='store_true',
+                      help="unknown map cells (-1) are free (the node's "
+                           'unknown_is_obstacle: false); by default they are obstacles')
     return parser
 
 
-def _summary(scene: Scene, config: PlannerConfig, results: Dict[str, PlanResult]) -> str:
+def _summary(scene: Scene, config: PlannerConfig, results: Dict[str, PlanResult],
+             map_input: Optional[MapInput] = None) -> str:
     obstacles = len(scene.obstacles)
     lines = [f'scene {scene.name}: start ({scene.start[0]:g}, {scene.start[1]:g}), goal '
              f'({scene.goal[0]:g}, {scene.goal[1]:g}), {obstacles} obstacle(s), '
              f'shortening {config.shortening}']
+    if map_input is not None:
+        lines.append(f'  {map_input.summary()}')
     for method, result in results.items():
         if result.success:
             ratio = 100.0 * result.shortening_ratio
@@ -345,9 +380,16 @@ def run(args: argparse.Namespace) -> int:
     if args.list:
         print(_list_scenes())
         return 0
-    if not args.scene:
-        raise UsageError('give a scene (a built-in name or a scene file), or --list')
-    scene = resolve_scene(args.scene)
+    map_input = _map_input(args)
+    if args.scene:
+        scene = with_endpoints(resolve_scene(args.scene), args.start, args.goal)
+    elif map_input is not None:
+        try:
+            scene = map_scene(map_input, args.start, args.goal)
+        except ValueError as error:
+            raise UsageError(str(error)) from None
+    else:
+        raise UsageError('give a scene (a built-in name or a scene file), --map, or --list')
     overrides: Dict[str, ParameterValue] = {}
     if args.shortening is not None:
         overrides['shortening'] = args.shortening
@@ -357,25 +399,41 @@ def run(args: argparse.Namespace) -> int:
     except ParameterValueError as error:
         raise UsageError(str(error)) from None
     methods: List[str] = ['classic', 'improved'] if args.method == 'both' else [args.method]
+    grid = None if map_input is None else map_input.prepared
     results = {m: plan(start=scene.start, goal=scene.goal, obstacles=scene.obstacles,
-                       config=config, method=m) for m in methods}
+                       config=config, method=m, grid=grid) for m in methods}
     if args.png:
         from apf_dwa_planner.tools.plotting import plot_scene
         plot_scene(scene, results.get('classic'), results.get('improved'), args.png,
-                   safety_margin=config.safety_margin)
+                   safety_margin=config.safety_margin,
+                   grid=None if map_input is None else map_input.layer())
     if args.json:
+        payload: Dict[str, JsonValue] = {'scene': scene.name}
+        if map_input is not None:
+            payload['map'] = cast(JsonValue, map_input.to_dict())
         if args.method == 'both':
-            payload: Dict[str, JsonValue] = {'scene': scene.name}
             payload.update({m: result_to_dict(r) for m, r in results.items()})
         else:
-            payload = {'scene': scene.name, **result_to_dict(results[args.method])}
+            payload.update(result_to_dict(results[args.method]))
         print(json.dumps(payload))
     else:
-        print(_summary(scene, config, results))
+        print(_summary(scene, config, results, map_input))
         if args.png:
             print(f'picture: {args.png}')
     deciding = results['improved'] if args.method == 'both' else results[args.method]
     return 0 if deciding.success else 1
+
+
+def _map_input(args: argparse.Namespace) -> Optional[MapInput]:
+    """Load ``--map`` (None without it); map options without ``--map`` are bad input."""
+    if args.map is None:
+        if args.occupied_threshold is not None or args.unknown_free:
+            raise UsageError('--occupied-threshold and --unknown-free apply to --map only')
+        return None
+    try:
+        return load_map_input(args.map, args.occupied_threshold, not args.unknown_free)
+    except ValueError as error:
+        raise UsageError(str(error)) from None
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

@@ -21,6 +21,13 @@
 4. Prints the table, writes ``<out>/<scene>.png`` (like the paper's Figs. 10-13) and
    ``<out>/summary.png`` (like Fig. 14), stops the node with SIGINT and waits for it.
 
+Two map scenes follow the circle scenes (:mod:`~apf_dwa_planner.tools.demo_maps`: the
+example office read from its map_server files, and a room whose door faces away from the
+robot): the map goes to the node as a ``nav_msgs/OccupancyGrid`` on ``map`` (the node keeps
+it, so they come last), the core plans on the same cells with the node's
+``occupied_threshold`` and ``unknown_is_obstacle``, and the picture shows the grid under the
+paths; a line under the table describes each map.
+
 A scene where a method fails is shown as failed. The exit code is 0 unless the ROS pipeline
 itself broke (the node did not start or died, a parameter call was refused, a response
 never came): then 1. Bad options exit with 2. ``--no-ros`` plans with the core only and
@@ -38,7 +45,7 @@ import argparse
 from pathlib import Path
 import sys
 import time
-from typing import Dict, List, Optional, Sequence
+from typing import Dict, List, Optional, Sequence, Tuple
 
 from apf_dwa_planner.core import CORE_PARAMETERS
 from apf_dwa_planner.core import plan
@@ -46,6 +53,11 @@ from apf_dwa_planner.core import PlannerConfig
 from apf_dwa_planner.tools.cli import run_tool
 from apf_dwa_planner.tools.cli import ToolParser
 from apf_dwa_planner.tools.cli import UsageError
+from apf_dwa_planner.tools.demo_maps import DEFAULT_RULE
+from apf_dwa_planner.tools.demo_maps import demo_map
+from apf_dwa_planner.tools.demo_maps import DemoMap
+from apf_dwa_planner.tools.demo_maps import MAP_SCENES
+from apf_dwa_planner.tools.demo_maps import MapRule
 from apf_dwa_planner.tools.demo_report import DEMO_METHODS
 from apf_dwa_planner.tools.demo_report import format_table
 from apf_dwa_planner.tools.demo_report import MethodOutcome
@@ -87,6 +99,19 @@ def find_params_file() -> Optional[Path]:
     return None
 
 
+def _ros_parameters(path: Optional[Path]) -> Dict[str, object]:
+    """Return the ``ros__parameters`` of every section of a parameter file (none: {})."""
+    if path is None:
+        return {}
+    import yaml
+    data = yaml.safe_load(path.read_text(encoding='utf-8')) or {}
+    values: Dict[str, object] = {}
+    for section in data.values() if isinstance(data, dict) else ():
+        if isinstance(section, dict) and isinstance(section.get('ros__parameters'), dict):
+            values.update(section['ros__parameters'])
+    return values
+
+
 def config_from_params_file(path: Optional[Path]) -> PlannerConfig:
     """
     Read the PlannerConfig fields of a ROS parameter file.
@@ -103,28 +128,57 @@ def config_from_params_file(path: Optional[Path]) -> PlannerConfig:
         Defaults updated with the file's values of the core parameters.
 
     """
-    if path is None:
-        return PlannerConfig()
-    import yaml
-    data = yaml.safe_load(path.read_text(encoding='utf-8')) or {}
-    values: Dict[str, object] = {}
-    for section in data.values() if isinstance(data, dict) else ():
-        if isinstance(section, dict) and isinstance(section.get('ros__parameters'), dict):
-            values.update(section['ros__parameters'])
+    values = _ros_parameters(path)
     names = {spec.name for spec in CORE_PARAMETERS}
     return planner_config({k: v for k, v in values.items() if k in names})
 
 
-def run_scenes_core(scenes: Sequence[Scene], base: PlannerConfig) -> List[SceneReport]:
+def map_rule_from_params_file(path: Optional[Path]) -> MapRule:
+    """
+    Read the node's map rule, ``occupied_threshold`` and ``unknown_is_obstacle``, of a file.
+
+    Parameters
+    ----------
+    path : Path or None
+        A ``--params-file`` YAML; None (or a file without them) gives the node's defaults.
+
+    Returns
+    -------
+    tuple of (int, bool)
+
+    Raises
+    ------
+    ValueError
+        When a value has the wrong type or the threshold is outside 1..100.
+
+    """
+    values = _ros_parameters(path)
+    threshold = values.get('occupied_threshold', DEFAULT_RULE[0])
+    unknown = values.get('unknown_is_obstacle', DEFAULT_RULE[1])
+    if isinstance(threshold, bool) or not isinstance(threshold, int) \
+            or not 1 <= threshold <= 100:
+        raise ValueError(f'occupied_threshold must be an integer in 1..100, got {threshold!r}')
+    if not isinstance(unknown, bool):
+        raise ValueError(f'unknown_is_obstacle must be true or false, got {unknown!r}')
+    return threshold, unknown
+
+
+def run_scenes_core(scenes: Sequence[Scene], base: PlannerConfig,
+                    maps: Sequence[DemoMap] = (), rule: MapRule = DEFAULT_RULE
+                    ) -> List[SceneReport]:
     """
     Plan every scene with both methods in this process (``--no-ros``).
 
     Parameters
     ----------
     scenes : sequence of Scene
-        Scenes in order.
+        Circle scenes in order.
     base : PlannerConfig
         Configuration (the node's parameter file); each scene's world bounds replace its own.
+    maps : sequence of DemoMap
+        Map scenes, planned after the circle scenes.
+    rule : tuple of (int, bool)
+        How map cells become obstacles (the parameter file's).
 
     Returns
     -------
@@ -133,12 +187,17 @@ def run_scenes_core(scenes: Sequence[Scene], base: PlannerConfig) -> List[SceneR
 
     """
     reports = []
-    for scene in scenes:
+    for scene, demo in [(s, None) for s in scenes] + [(m.scene, m) for m in maps]:
         config = scene_config(scene, base)
         report = SceneReport(scene=scene, config=config)
+        grid = None
+        if demo is not None:
+            grid = demo.prepared(rule)
+            report.grid = demo.layer(rule)
+            report.map_line = demo.summary(rule)
         for method in DEMO_METHODS:
             result = plan(start=scene.start, goal=scene.goal, obstacles=scene.obstacles,
-                          config=config, method=method)
+                          config=config, method=method, grid=grid)
             report.core[method] = result
             report.outcomes[method] = MethodOutcome.from_result(result)
             say(f'{scene.name}: {method} -> {result.status} '
@@ -156,7 +215,8 @@ def _parser() -> ToolParser:
                              '(default: %(default)s)')
     parser.add_argument('--scenes', default=None, metavar='A,B',
                         help=f'comma-separated scene names (default: all: '
-                             f'{", ".join(BUILTIN_SCENES)})')
+                             f'{", ".join([*BUILTIN_SCENES, *MAP_SCENES])}; the map scenes '
+                             'come last)')
     parser.add_argument('--no-ros', action='store_true',
                         help='plan in-process with the core only (same table and pictures)')
     parser.add_argument('--params-file', default=None, metavar='YAML',
@@ -188,20 +248,25 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         return 130
 
 
-def _scenes(text: Optional[str]) -> List[Scene]:
-    """Return the scenes ``--scenes`` names (all built-in ones by default)."""
-    names = list(BUILTIN_SCENES) if not text else [
-        n.strip() for n in text.split(',') if n.strip()]
-    unknown = [n for n in names if n not in BUILTIN_SCENES]
+def _scenes(text: Optional[str]) -> Tuple[List[Scene], List[DemoMap]]:
+    """Return the circle and the map scenes ``--scenes`` names (all by default)."""
+    known = [*BUILTIN_SCENES, *MAP_SCENES]
+    names = known if not text else [n.strip() for n in text.split(',') if n.strip()]
+    unknown = [n for n in names if n not in known]
     if unknown or not names:
         raise UsageError(f'unknown scene {unknown[0] if unknown else "(none)"!r} '
-                         f'(built-in: {", ".join(BUILTIN_SCENES)})')
-    return [BUILTIN_SCENES[n] for n in names]
+                         f'(built-in: {", ".join(known)})')
+    maps = []
+    for name in names:
+        demo = demo_map(name)
+        if demo is not None:
+            maps.append(demo)
+    return [BUILTIN_SCENES[n] for n in names if n in BUILTIN_SCENES], maps
 
 
 def _run(args: argparse.Namespace) -> int:
     """Do what :func:`main` documents, after the options were parsed."""
-    scenes = _scenes(args.scenes)
+    scenes, maps = _scenes(args.scenes)
     params_file = Path(args.params_file) if args.params_file else find_params_file()
     if params_file is not None and not params_file.is_file():
         raise UsageError(f'no parameter file {params_file}')
@@ -209,19 +274,20 @@ def _run(args: argparse.Namespace) -> int:
     out_dir.mkdir(parents=True, exist_ok=True)
     started = time.monotonic()
     source: Source = 'core' if args.no_ros else 'ROS'
-    say(f'{len(scenes)} scene(s), methods {" and ".join(DEMO_METHODS)}, numbers from '
+    say(f'{len(scenes) + len(maps)} scene(s), methods {" and ".join(DEMO_METHODS)}, numbers from '
         f'{source}, pictures into {out_dir}')
     try:
         if args.no_ros:
             try:
                 base = config_from_params_file(params_file)
+                rule = map_rule_from_params_file(params_file)
             except (TypeError, ValueError) as error:
                 raise UsageError(f'{params_file}: {error}') from None
-            reports = run_scenes_core(scenes, base)
+            reports = run_scenes_core(scenes, base, maps, rule)
         else:
             # The ROS side (rclpy) is imported only when it is used.
             from apf_dwa_planner.tools.demo_session import run_scenes_ros
-            reports = run_scenes_ros(scenes, out_dir, params_file)
+            reports = run_scenes_ros(scenes, out_dir, params_file, maps)
     except PipelineError as error:
         print(f'[demo] the ROS pipeline broke: {error}', file=sys.stderr, flush=True)
         return 1

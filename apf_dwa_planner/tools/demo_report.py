@@ -16,6 +16,7 @@ from typing import Dict, List, Literal, Optional, Sequence, Tuple
 from apf_dwa_planner.core import PlannerConfig
 from apf_dwa_planner.core import PlanResult
 from apf_dwa_planner.core.geometry import FloatArray
+from apf_dwa_planner.tools.map_layer import MapLayer
 from apf_dwa_planner.tools.plotting import plot_scene
 from apf_dwa_planner.tools.plotting import plot_summary
 from apf_dwa_planner.tools.plotting import SummaryRow
@@ -131,6 +132,10 @@ class SceneReport:
         Differences between ROS and the core, empty when they agree (or with ``--no-ros``).
     picture : Path or None
         The PNG written for the scene.
+    grid : MapLayer or None
+        The occupancy map of a map scene (drawn under the paths), None for circles only.
+    map_line : str
+        One line on the map of a map scene (printed under the table), empty otherwise.
 
     """
 
@@ -140,6 +145,8 @@ class SceneReport:
     core: Dict[DemoMethod, PlanResult] = field(default_factory=dict)
     mismatches: List[str] = field(default_factory=list)
     picture: Optional[Path] = None
+    grid: Optional[MapLayer] = None
+    map_line: str = ''
 
 
 def compare(ros: MethodOutcome, core: PlanResult) -> List[str]:
@@ -255,6 +262,9 @@ def format_table(reports: Sequence[SceneReport], source: Source) -> str:
     lines.append(f'numbers from {source}; planning ms includes shortening; lengths of the '
                  'improved method; "-" where a plan failed.')
     for report in reports:
+        if report.map_line:
+            lines.append(f'map scene {report.map_line}')
+    for report in reports:
         for mismatch in report.mismatches:
             lines.append(f'MISMATCH {report.scene.name}: {mismatch}')
     return '\n'.join(lines)
@@ -292,7 +302,7 @@ def write_pictures(reports: Sequence[SceneReport], out_dir: Path, source: Source
         report.picture = plot_scene(
             report.scene, report.core['classic'], report.core['improved'],
             out_dir / f'{report.scene.name}.png',
-            safety_margin=report.config.safety_margin, note=note)
+            safety_margin=report.config.safety_margin, note=note, grid=report.grid)
         say(f'picture {report.picture}')
         classic = report.outcomes['classic']
         improved = report.outcomes['improved']

@@ -6,7 +6,7 @@ The demo's ROS side: the planner node as a process and the demo's client of it.
 :class:`~apf_dwa_planner.ros.client.PlannerClient`: it starts the node (log in
 ``<out>/planner.log``) in the demo's ROS domain, turns every failure into a
 :class:`~apf_dwa_planner.tools.demo_report.PipelineError` and every answer into a
-:class:`~apf_dwa_planner.tools.demo_report.MethodOutcome`. The client's context is made here
+:class:`~apf_dwa_planner.tools.demo_report.MethodOutcome`. The client's context is made
 without rclpy's signal handlers, so that Ctrl-C stays a :class:`KeyboardInterrupt` and the
 demo stops the node itself.
 """
@@ -28,6 +28,8 @@ from apf_dwa_planner.ros.client import ParameterInput
 from apf_dwa_planner.ros.client import PlannerClient
 from apf_dwa_planner.ros.client import PlannerExited
 from apf_dwa_planner.ros.client import PlannerProcess
+from apf_dwa_planner.tools.demo_maps import DemoMap
+from apf_dwa_planner.tools.demo_maps import MapRule
 from apf_dwa_planner.tools.demo_report import agreement
 from apf_dwa_planner.tools.demo_report import compare
 from apf_dwa_planner.tools.demo_report import DEMO_METHODS
@@ -38,9 +40,9 @@ from apf_dwa_planner.tools.demo_report import SceneReport
 from apf_dwa_planner.tools.scene_io import ParameterValueError
 from apf_dwa_planner.tools.scene_io import planner_config
 from apf_dwa_planner.tools.scenes import Scene
-import rclpy
-from rclpy.context import Context
-from rclpy.signals import SignalHandlerOptions
+
+Stamp = Tuple[int, int]
+"""A ``header.stamp`` as (sec, nanosec), as the client gives it."""
 
 STARTUP_TIMEOUT = 30.0
 """Seconds to wait for the planner node's topics and services."""
@@ -142,7 +144,6 @@ class DemoSession:
         self.log_path = out_dir / 'planner.log'
         self.process: Optional[PlannerProcess] = None
         self.client: Optional[PlannerClient] = None
-        self._context: Optional[Context] = None
 
     def start(self) -> None:
         """
@@ -161,12 +162,9 @@ class DemoSession:
         self.process = PlannerProcess(*ros_args, domain=domain, log=self.log_path)
         say(f'starting the planner node ({where} {domain}): {" ".join(self.process.command)}')
         started = time.monotonic()
-        context = Context()
         # Ctrl-C stays a KeyboardInterrupt here; main() stops the node and exits 130.
-        rclpy.init(context=context, domain_id=domain,
-                   signal_handler_options=SignalHandlerOptions.NO)
-        self._context = context
-        self.client = PlannerClient(context, node_name='apf_dwa_demo', process=self.process)
+        self.client = PlannerClient(node_name='apf_dwa_demo', domain=domain,
+                                    process=self.process, signal_handlers=False)
         if not self.client.wait_for_planner(STARTUP_TIMEOUT):
             code = self.process.poll()
             if code is not None:
@@ -269,7 +267,46 @@ class DemoSession:
         # comparison with the core (and one retry) verifies it for every plan.
         self.get_parameters(['method'])
 
-    def plan_goal(self, scene: Scene) -> MethodOutcome:
+    def publish_map(self, demo: DemoMap) -> Stamp:
+        """
+        Publish a map scene's map on ``map`` (an OccupancyGrid in the node's frame).
+
+        Parameters
+        ----------
+        demo : DemoMap
+            Its values, resolution and origin.
+
+        Returns
+        -------
+        tuple of int
+            The map's stamp, which the node's statuses carry once it plans on this map.
+
+        """
+        grid = demo.map_file
+        stamp = self._client().set_map(grid.values, grid.resolution, grid.origin)
+        self.get_parameters(['method'])  # a round trip, as after the markers
+        return stamp
+
+    def map_rule(self) -> MapRule:
+        """
+        Return the node's ``occupied_threshold`` and ``unknown_is_obstacle``.
+
+        Raises
+        ------
+        PipelineError
+            When the node does not answer or the values have the wrong types.
+
+        """
+        values = self.get_parameters(['occupied_threshold', 'unknown_is_obstacle'])
+        threshold, unknown = values.get('occupied_threshold'), values.get('unknown_is_obstacle')
+        if isinstance(threshold, bool) or not isinstance(threshold, int) \
+                or not isinstance(unknown, bool):
+            raise PipelineError(f'the node has no map parameters: occupied_threshold '
+                                f'{threshold!r}, unknown_is_obstacle {unknown!r}')
+        return threshold, unknown
+
+    def plan_goal(self, scene: Scene, map_stamp: Optional[Stamp] = None,
+                  attempts: int = 3) -> MethodOutcome:
         """
         Publish the scene's goal and wait for the node's three outputs for it.
 
@@ -277,6 +314,11 @@ class DemoSession:
         ----------
         scene : Scene
             Its goal (2,) in m is published in the node's frame.
+        map_stamp : tuple of int, optional
+            For a map scene, the stamp of its map: an answer planned before the node took
+            that map is not the scene's, and the goal is sent again.
+        attempts : int
+            Goals sent at most for a map scene.
 
         Returns
         -------
@@ -286,20 +328,31 @@ class DemoSession:
         Raises
         ------
         PipelineError
-            When the outputs do not all arrive within :data:`RESPONSE_TIMEOUT`.
+            When the outputs do not all arrive within :data:`RESPONSE_TIMEOUT`, or the node
+            never planned on the scene's map.
 
         """
         client = self._client()
-        stamp = client.send_goal(float(scene.goal[0]), float(scene.goal[1]))
-        try:
-            answer = client.wait_for_answer(stamp, RESPONSE_TIMEOUT)
-        except TimeoutError:
-            raise PipelineError(f'{scene.name}: no raw_path, optimized_path and '
-                                f'planning_status for the goal stamped {stamp[0]}.'
-                                f'{stamp[1]:09d} s within {RESPONSE_TIMEOUT:.0f} s') from None
-        except PlannerExited as error:
-            raise PipelineError(str(error).splitlines()[0]) from None
-        return outcome_from_answer(answer)
+        uses_map = None if map_stamp is None else client.uses_map(map_stamp)
+        for attempt in range(1, attempts + 1):
+            stamp = client.send_goal(float(scene.goal[0]), float(scene.goal[1]))
+            try:
+                answer = client.wait_for_answer(stamp, RESPONSE_TIMEOUT)
+            except TimeoutError:
+                raise PipelineError(f'{scene.name}: no raw_path, optimized_path and '
+                                    f'planning_status for the goal stamped {stamp[0]}.'
+                                    f'{stamp[1]:09d} s within {RESPONSE_TIMEOUT:.0f} s'
+                                    ) from None
+            except PlannerExited as error:
+                raise PipelineError(str(error).splitlines()[0]) from None
+            if uses_map is None or uses_map(answer):
+                return outcome_from_answer(answer)
+            say(f'{scene.name}: the node planned without the new map (map_stamp '
+                f'{answer.values.get("map_stamp")!r}); sending the goal again')
+            time.sleep(0.2 * attempt)
+        raise PipelineError(f'{scene.name}: the node did not plan on the map sent '
+                            f'(map_stamp {answer.values.get("map_stamp")!r} after {attempts} '
+                            f'goals; status {answer.values.get("result")!r}: {answer.message})')
 
     def log_tail(self, lines: int = 30) -> str:
         """
@@ -332,11 +385,8 @@ class DemoSession:
 
         """
         if self.client is not None:
-            self.client.close()
+            self.client.close()                 # and its context
             self.client = None
-        if self._context is not None:
-            self._context.try_shutdown()
-            self._context = None
         if self.process is None:
             return None
         code, _ = self.process.stop(signal.SIGINT, STOP_TIMEOUT)
@@ -344,19 +394,21 @@ class DemoSession:
         return code
 
 
-def run_scenes_ros(scenes: Sequence[Scene], out_dir: Path,
-                   params_file: Optional[Path]) -> List[SceneReport]:
+def run_scenes_ros(scenes: Sequence[Scene], out_dir: Path, params_file: Optional[Path],
+                   maps: Sequence[DemoMap] = ()) -> List[SceneReport]:
     """
     Plan every scene with both methods through the planner node.
 
     Parameters
     ----------
     scenes : sequence of Scene
-        Scenes in order.
+        Circle scenes in order.
     out_dir : Path
         Output folder (for the node's log).
     params_file : Path or None
         Parameter file for the node.
+    maps : sequence of DemoMap
+        Map scenes, planned after the circle scenes (the node keeps a map until the next).
 
     Returns
     -------
@@ -375,24 +427,32 @@ def run_scenes_ros(scenes: Sequence[Scene], out_dir: Path,
         session.start()
         # One goal per scene and method: no replanning when the next scene's markers come.
         session.set_parameters({'replan_on_obstacle_change': False})
-        for scene in scenes:
+        for scene, demo in [(s, None) for s in scenes] + [(m.scene, m) for m in maps]:
             session.set_parameters({'start': [float(v) for v in scene.start],
                                     'world_bounds': list(scene.world_bounds or ()),
                                     'static_obstacles': []})
             session.publish_obstacles(scene)
+            map_stamp: Optional[Stamp] = None
+            grid = None
             config = session.node_config(scene)
             report = SceneReport(scene=scene, config=config)
+            if demo is not None:
+                map_stamp = session.publish_map(demo)
+                rule = session.map_rule()
+                grid = demo.prepared(rule)
+                report.grid = demo.layer(rule)
+                report.map_line = demo.summary(rule) + '; sent as a nav_msgs/OccupancyGrid on map'
             for method in DEMO_METHODS:
                 session.set_parameters({'method': method})
                 core = plan(start=scene.start, goal=scene.goal, obstacles=scene.obstacles,
-                            config=config, method=method)
-                outcome = session.plan_goal(scene)
+                            config=config, method=method, grid=grid)
+                outcome = session.plan_goal(scene, map_stamp)
                 problems = compare(outcome, core)
                 if problems:
                     # The node may have planned before it took the new markers: ask once more.
                     say(f'{scene.name}: {method}: ROS and the core differ '
                         f'({"; ".join(problems)}); sending the goal again')
-                    outcome = session.plan_goal(scene)
+                    outcome = session.plan_goal(scene, map_stamp)
                     problems = compare(outcome, core)
                 report.outcomes[method] = outcome
                 report.core[method] = core

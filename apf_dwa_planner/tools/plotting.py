@@ -5,7 +5,8 @@ Colours follow Hu et al. 2019: the classic APF path is blue, the improved method
 green, the shortened path red; escape points (local minima left by the Section III.B
 escape) are orange triangles and the points where the escape met the boundary white circles.
 A failed plan is never hidden: its partial path is drawn with an ``x`` at its end and its
-status is written in the legend.
+status is written in the legend. A scene planned on an occupancy map gets the map under the
+paths (:mod:`~apf_dwa_planner.tools.map_layer`: occupied cells dark, unknown grey, free white).
 
 matplotlib is imported inside the functions (the package imports without it) and used
 through :class:`matplotlib.figure.Figure` with the Agg canvas, so nothing here touches
@@ -22,6 +23,11 @@ from typing import Callable, Optional, Sequence, Tuple, TYPE_CHECKING, Union
 
 from apf_dwa_planner.core import PlanResult
 from apf_dwa_planner.core.geometry import FloatArray
+from apf_dwa_planner.tools.map_layer import as_layer
+from apf_dwa_planner.tools.map_layer import draw_map_layer
+from apf_dwa_planner.tools.map_layer import GridLike
+from apf_dwa_planner.tools.map_layer import map_extent
+from apf_dwa_planner.tools.map_layer import MapLayer
 from apf_dwa_planner.tools.scenes import Scene
 import numpy as np
 import numpy.typing as npt
@@ -40,6 +46,8 @@ ESCAPE_COLOUR = '#ff8c00'
 """Escape points (orange)."""
 OBSTACLE_COLOUR = '#3b3b3b'
 """Obstacle fill."""
+ESCAPE_ROUTES = {'boundary': 'boundary following', 'navigation': 'navigation function'}
+"""Legend words for the routes an escape takes (``Escape.route``)."""
 
 PathLike = Union[str, Path]
 
@@ -154,15 +162,28 @@ def _draw_result(axes: 'Axes', result: Optional[PlanResult], label: str, colour:
 
 
 def _draw_escapes(axes: 'Axes', result: PlanResult) -> None:
-    """Underlay the escapes (Section III.B), mark each local minimum and each hit point."""
+    """
+    Underlay the escapes (Section III.B), mark each local minimum and each hit point.
+
+    Fields an escape may lack (``hit_index``, ``route``: escapes of other kinds) are read with
+    defaults, and indices outside the raw path are ignored.
+    """
     raw = _as_path(result.raw_path)
-    for i, escape in enumerate(result.escapes):
-        segment = raw[escape.start_index:escape.end_index + 1]
+    routes = []
+    for escape in result.escapes:
+        first = max(0, int(escape.start_index))
+        segment = raw[first:int(escape.end_index) + 1]
+        route = str(getattr(escape, 'route', 'boundary') or 'boundary')
+        label = None
+        if route not in routes:
+            routes.append(route)
+            label = f'escape ({ESCAPE_ROUTES.get(route, route)})'
         if len(segment) > 1:
-            axes.plot(segment[:, 0], segment[:, 1], color=IMPROVED_COLOUR, lw=6.0, alpha=0.3,
-                      solid_capstyle='round', zorder=2.5,
-                      label='escape (boundary following)' if i == 0 else None)
-    hits = np.array([raw[e.hit_index] for e in result.escapes if 0 <= e.hit_index < len(raw)],
+            axes.plot(segment[:, 0], segment[:, 1], lw=6.0, alpha=0.3, solid_capstyle='round',
+                      color=IMPROVED_COLOUR if route == 'boundary' else ESCAPE_COLOUR,
+                      zorder=2.5, label=label)
+    hit_indices = [int(getattr(e, 'hit_index', -1)) for e in result.escapes]
+    hits = np.array([raw[i] for i in hit_indices if 0 <= i < len(raw)],
                     dtype=np.float64).reshape(-1, 2)
     if len(hits):
         axes.plot(hits[:, 0], hits[:, 1], linestyle='none', marker='o', ms=6,
@@ -176,12 +197,16 @@ def _draw_escapes(axes: 'Axes', result: PlanResult) -> None:
 
 
 def _limits(scene: Scene, results: Sequence[Optional[PlanResult]],
-            bounds: Sequence[float]) -> Tuple[float, float, float, float]:
+            bounds: Sequence[float], layer: Optional[MapLayer] = None
+            ) -> Tuple[float, float, float, float]:
     if len(bounds) == 4:
         xmin, ymin, xmax, ymax = (float(v) for v in bounds)
         return xmin, ymin, xmax, ymax
     points = [np.asarray(scene.start, dtype=np.float64).reshape(1, 2),
               np.asarray(scene.goal, dtype=np.float64).reshape(1, 2)]
+    extent = map_extent(layer)
+    if extent is not None:
+        points.append(np.array(extent, dtype=np.float64).reshape(2, 2))
     obstacles = np.asarray(scene.obstacles, dtype=np.float64).reshape(-1, 3)
     if len(obstacles):
         r = obstacles[:, 2:3]
@@ -192,14 +217,15 @@ def _limits(scene: Scene, results: Sequence[Optional[PlanResult]],
             points.append(_as_path(result.raw_path))
     cloud = np.vstack(points)
     low, high = cloud.min(axis=0), cloud.max(axis=0)
-    pad = 0.05 * float(max(high - low)) + 0.3
+    pad = 0.05 * float(max(high - low)) + (0.3 if extent is None else 0.0)
     return low[0] - pad, low[1] - pad, high[0] + pad, high[1] + pad
 
 
 def plot_scene(scene: Scene, classic_result: Optional[PlanResult],
                improved_result: Optional[PlanResult], path: PathLike, *,
                safety_margin: float = 0.2, title: Optional[str] = None,
-               subtitle: Optional[str] = None, note: Optional[str] = None) -> Path:
+               subtitle: Optional[str] = None, note: Optional[str] = None,
+               grid: Optional[GridLike] = None) -> Path:
     """
     Draw one scene with the classic and improved plans, like the paper's Figs. 10-13.
 
@@ -223,6 +249,10 @@ def plot_scene(scene: Scene, classic_result: Optional[PlanResult],
         Second title line (default: the scene's description).
     note : str, optional
         Small footnote under the axes (e.g. where the numbers come from).
+    grid : MapLayer, MapFile or OccupancyMap, optional
+        The occupancy map the scene was planned on, drawn under the paths (see
+        :func:`~apf_dwa_planner.tools.map_layer.as_layer`); without world bounds the axes
+        span the whole map.
 
     Returns
     -------
@@ -232,20 +262,20 @@ def plot_scene(scene: Scene, classic_result: Optional[PlanResult],
     """
     figure = scene_figure(scene, classic_result, improved_result,
                           safety_margin=safety_margin, title=title, subtitle=subtitle,
-                          note=note)
+                          note=note, grid=grid)
     return _save(figure, path)
 
 
 def scene_figure(scene: Scene, classic_result: Optional[PlanResult],
                  improved_result: Optional[PlanResult], *, safety_margin: float = 0.2,
                  title: Optional[str] = None, subtitle: Optional[str] = None,
-                 note: Optional[str] = None) -> 'Figure':
+                 note: Optional[str] = None, grid: Optional[GridLike] = None) -> 'Figure':
     """
     Build the figure of :func:`plot_scene` without writing a file.
 
     Parameters
     ----------
-    scene, classic_result, improved_result, safety_margin, title, subtitle, note
+    scene, classic_result, improved_result, safety_margin, title, subtitle, note, grid
         As for :func:`plot_scene`.
 
     Returns
@@ -257,7 +287,8 @@ def scene_figure(scene: Scene, classic_result: Optional[PlanResult],
     from matplotlib.patches import Circle
 
     bounds = tuple(scene.world_bounds)
-    xmin, ymin, xmax, ymax = _limits(scene, (classic_result, improved_result), bounds)
+    layer = None if grid is None else as_layer(grid)
+    xmin, ymin, xmax, ymax = _limits(scene, (classic_result, improved_result), bounds, layer)
     # Lay the figure out in inches so that any world aspect ratio fits without gaps.
     width, left, header = 6.4, 0.75, 1.2
     footer = 1.45 if note else 1.2
@@ -272,6 +303,8 @@ def scene_figure(scene: Scene, classic_result: Optional[PlanResult],
     axes = figure.add_axes((left / width + (width - left - 0.3 - axes_w) / (2 * width),
                             footer / height, axes_w / width, axes_h / height))
 
+    if layer is not None:
+        draw_map_layer(axes, layer)
     obstacles = np.asarray(scene.obstacles, dtype=np.float64).reshape(-1, 3)
     for i, (x, y, r) in enumerate(obstacles):
         if safety_margin > 0.0:

@@ -12,7 +12,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[2]
 PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
-SCENES = ('collinear', 'paper_scene_1')
+SCENES = ('collinear', 'paper_scene_1', 'map_room_door')
 
 
 def run_demo(tmp_path, *extra, timeout=150):
@@ -47,7 +47,7 @@ def assert_png(path):
 
 
 def test_demo_over_ros(tmp_path):
-    """Two scenes through the planner node: exit 0, the table, ROS = core, the PNGs."""
+    """Two circle scenes and a map through the node: exit 0, the table, ROS = core, PNGs."""
     out = tmp_path / 'pictures'
     done = run_demo(tmp_path, '--out', str(out), '--scenes', ','.join(SCENES))
     assert done.returncode == 0, done.stdout + done.stderr
@@ -58,7 +58,7 @@ def test_demo_over_ros(tmp_path):
     assert [row[0] for row in rows] == list(SCENES)
     for row in rows:
         scene, classic, improved, escapes, raw, short, ratio = row[:7]
-        assert classic == 'NO_VALID_PATH'  # both are traps for classic APF
+        assert classic == 'NO_VALID_PATH'  # all are traps for classic APF
         assert improved == 'SUCCESS'
         assert int(escapes) >= 1
         assert float(short) <= float(raw)
@@ -66,6 +66,8 @@ def test_demo_over_ros(tmp_path):
                                                           abs=0.2)
         assert row[-1] == 'yes', done.stdout  # ROS outputs equal the in-process core
     assert 'MISMATCH' not in done.stdout
+    assert re.search(r'map scene map_room_door: 240 x 200 cells of 0.05 m.*; sent as a '
+                     r'nav_msgs/OccupancyGrid on map', done.stdout), done.stdout
     assert 'private random ROS_DOMAIN_ID' not in done.stdout  # the test's domain is kept
     assert re.search(r'stopped the planner node with SIGINT \(exit code 0\)', done.stdout)
     for name in SCENES:
@@ -90,14 +92,20 @@ def test_demo_reports_a_broken_pipeline(tmp_path):
 
 def test_demo_without_ros(tmp_path, capsys):
     """--no-ros prints the same table from the core and writes the same pictures."""
-    assert main(['--no-ros', '--out', str(tmp_path), '--scenes', 'narrow_gap']) == 0
+    assert main(['--no-ros', '--out', str(tmp_path), '--scenes', 'map_office,narrow_gap']) == 0
     out = capsys.readouterr().out
     header, rows = table_rows(out)
     assert 'ROS = core' not in header
     assert rows[0][:3] == ['narrow_gap', 'NO_VALID_PATH', 'SUCCESS']
+    assert rows[1][:3] == ['map_office', 'NO_VALID_PATH', 'SUCCESS']  # maps come last
     assert 'numbers from core' in out
+    assert re.search(r'map scene map_office: 640 x 440 cells of 0.05 m.* from \S*office.yaml; '
+                     r'obstacles: values >= 65 and unknown cells', out), out
     assert_png(tmp_path / 'narrow_gap.png')
+    assert_png(tmp_path / 'map_office.png')
     assert_png(tmp_path / 'summary.png')
+    picture = imread(tmp_path / 'map_office.png')[..., :3]
+    assert (picture.max(axis=2) < 0.3).mean() > 0.01  # the office's walls are drawn
 
 
 @pytest.mark.parametrize('argv', [['--scenes', 'nowhere'], ['--scenes', ','],
@@ -107,3 +115,18 @@ def test_demo_bad_options_exit_2(tmp_path, capsys, argv):
     """Unknown scenes, a missing parameter file or an unknown option exit 2."""
     assert main([*argv, '--out', str(tmp_path)]) == 2
     assert 'error' in capsys.readouterr().err
+
+
+def test_demo_map_rule_from_the_parameter_file(tmp_path, capsys):
+    """--no-ros takes occupied_threshold and unknown_is_obstacle from the parameter file."""
+    params = tmp_path / 'p.yaml'
+    params.write_text('/**:\n  ros__parameters:\n    unknown_is_obstacle: false\n'
+                      '    occupied_threshold: 90\n')
+    assert main(['--no-ros', '--out', str(tmp_path), '--scenes', 'map_office',
+                 '--params-file', str(params)]) == 0
+    out = capsys.readouterr().out
+    assert 'obstacles: values >= 90 (unknown cells free)' in out
+    params.write_text('/**:\n  ros__parameters:\n    occupied_threshold: 0\n')
+    assert main(['--no-ros', '--out', str(tmp_path), '--scenes', 'map_office',
+                 '--params-file', str(params)]) == 2
+    assert 'occupied_threshold must be an integer in 1..100' in capsys.readouterr().err

@@ -165,6 +165,11 @@ def test_colcon_install_layout(workspace):
         assert sorted(p.name for p in installed.iterdir()) == source
     site = prefix / 'lib' / f'python{sys.version_info.major}.{sys.version_info.minor}'
     assert (site / 'site-packages' / PACKAGE / '__init__.py').is_file()
+    # The example map: in the package (apf-dwa-plan --map example) and in share/ (map_server).
+    maps = sorted(p.name for p in (REPO / PACKAGE / 'tools' / 'data').iterdir())
+    assert maps == ['office.pgm', 'office.yaml']
+    for folder in (site / 'site-packages' / PACKAGE / 'tools' / 'data', share / PACKAGE / 'maps'):
+        assert sorted(p.name for p in folder.iterdir()) == maps, f'{folder} lacks the map'
 
 
 def test_ros2_run_planner_with_params_file(workspace, tmp_path, monkeypatch):

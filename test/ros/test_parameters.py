@@ -62,8 +62,14 @@ def test_schema_is_core_rows_then_node_rows():
     names = [spec.name for spec in ALL_PARAMETERS]
     assert len(names) == len(set(names))
     assert [s.name for s in NODE_PARAMETERS] == [
-        'frame_id', 'start', 'static_obstacles', 'method', 'replan_on_obstacle_change']
+        'frame_id', 'start', 'static_obstacles', 'method', 'replan_on_obstacle_change',
+        'occupied_threshold', 'unknown_is_obstacle']
     assert SPECS['frame_id'].read_only and SPECS['frame_id'].default == 'map'
+    threshold = SPECS['occupied_threshold']
+    assert (threshold.kind, threshold.default, threshold.minimum, threshold.maximum) == (
+        'integer', 65, 1, 100)
+    assert (SPECS['unknown_is_obstacle'].kind, SPECS['unknown_is_obstacle'].default) == (
+        'bool', True)
 
 
 def test_planner_config_defaults_equal_schema_defaults():
@@ -77,6 +83,7 @@ def test_planner_config_defaults_equal_schema_defaults():
     assert settings.config == config
     assert settings.start == (0.0, 0.0) and settings.static_obstacles.shape == (0, 3)
     assert settings.method == 'improved' and settings.replan_on_obstacle_change
+    assert settings.map_rule == (65, True)
 
 
 def test_declared_parameters_equal_the_schema(node):
@@ -168,6 +175,7 @@ def test_rejected_set_names_parameter_and_value_and_changes_nothing(node, row):
     ('k_att', 1e-9), ('k_rep', 0.0), ('num_candidates', 8), ('start', (-3.0, 4.5)),
     ('static_obstacles', ()), ('static_obstacles', (1.0, 2.0, 0.1)), ('world_bounds', ()),
     ('frame_id', 'odom'), ('method', 'classic'), ('replan_on_obstacle_change', False),
+    ('occupied_threshold', 1), ('occupied_threshold', 100), ('unknown_is_obstacle', False),
 ])
 def test_valid_single_values_are_accepted(name, value):
     values = dict(default_values(), **{name: value})
@@ -175,6 +183,8 @@ def test_valid_single_values_are_accepted(name, value):
     assert value_problem(SPECS[name], value) is None
     if name in CORE_NAMES:
         assert getattr(settings.config, name) == value
+    elif name in ('occupied_threshold', 'unknown_is_obstacle'):
+        assert getattr(settings, name) == value
 
 
 @pytest.mark.parametrize('changes, words', [
