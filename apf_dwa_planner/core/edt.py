@@ -206,16 +206,22 @@ def _build_envelope(h2: IntArray, rows: IntArray, work: np.dtype
     w[0] = h2[p0].astype(work) + p0 * p0
     z[0] = -np.inf
     top = lane.copy()  # flat index j * lanes + l of each lane's top entry
+    # Every step pushes its parabola onto every lane, so before the next push each lane's
+    # top is the last parabola pushed: its position, w and left end are the same for all
+    # lanes (p_top) or the last step's arrays (w_top, z_top), with no gather from the stack.
+    p_top, w_top, z_top = p0, w[0], z[0]
     for p in rows[1:].tolist():
-        wq = h2[p].astype(work) + p * p
-        s = (wq - wf[top]) / (2 * (p - vf[top]))
-        hidden = s <= zf[top]
+        wq = h2[p].astype(work)
+        wq += p * p
+        s = (wq - w_top) / (2 * (p - p_top))
+        hidden = s <= z_top
         if hidden.any():
             _pop_hidden(vf, wf, zf, top, s, wq, p, np.flatnonzero(hidden), lanes)
         top += lanes
         vf[top] = p
         wf[top] = wq
         zf[top] = s
+        p_top, w_top, z_top = p, wq, s
     return v, z, top // lanes + 1
 
 
@@ -348,7 +354,9 @@ def edt(occupied: npt.ArrayLike) -> npt.NDArray[np.float64]:
     return _transform(occupied, False, False)[0]
 
 
-def edt_indices(occupied: npt.ArrayLike) -> Tuple[npt.NDArray[np.float64], IntArray]:
+def edt_indices(occupied: npt.ArrayLike, dtype: npt.DTypeLike = np.float64,
+                index_dtype: npt.DTypeLike = None
+                ) -> Tuple[npt.NDArray[np.floating], IntArray]:
     """
     :func:`edt` and, for every cell, the row and column of a nearest occupied cell.
 
@@ -356,6 +364,9 @@ def edt_indices(occupied: npt.ArrayLike) -> Tuple[npt.NDArray[np.float64], IntAr
     ----------
     occupied : array_like of bool, shape (rows, cols)
         As :func:`edt`.
+    dtype, index_dtype : numpy dtype
+        Types of the distances (float64) and of the indices (int32 unless the grid is too
+        large): a map's preparation asks for float32 and int16 and saves the copies.
 
     Returns
     -------
@@ -365,13 +376,14 @@ def edt_indices(occupied: npt.ArrayLike) -> Tuple[npt.NDArray[np.float64], IntAr
         Row (``[0]``) and column (``[1]``) of a nearest occupied cell; -1 without any.
 
     """
-    distance, indices = _transform(occupied, True, False)
+    distance, indices = _transform(occupied, True, False, dtype, index_dtype)
     assert indices is not None
     return distance, indices
 
 
-def _transform(occupied: npt.ArrayLike, return_indices: bool, squared: bool
-               ) -> Tuple[npt.NDArray[np.float64], Optional[IntArray]]:
+def _transform(occupied: npt.ArrayLike, return_indices: bool, squared: bool,
+               dtype: npt.DTypeLike = np.float64, index_dtype: npt.DTypeLike = None
+               ) -> Tuple[npt.NDArray[np.floating], Optional[IntArray]]:
     """
     Exact Euclidean distance from every cell centre to the nearest occupied one.
 
@@ -383,17 +395,22 @@ def _transform(occupied: npt.ArrayLike, return_indices: bool, squared: bool
         Also return the nearest occupied cell of every cell.
     squared : bool
         Return squared distances (exact integers stored as float64).
+    dtype : numpy dtype
+        Float type of the distances (float32 halves the memory; the exact distance is
+        then rounded once).
+    index_dtype : numpy dtype, optional
+        Integer type of the indices; by default int32 unless the grid is too large.
 
     Returns
     -------
-    distance : numpy.ndarray of float64, shape (rows, cols)
+    distance : numpy.ndarray of float, shape (rows, cols)
         Distance in cells (cell-centre to cell-centre), 0 on occupied cells and
-        ``inf`` everywhere if no cell is occupied.
+        ``inf`` everywhere if no cell is occupied. The result may be a transposed
+        (Fortran-ordered) array: it is written lane by lane.
     indices : numpy.ndarray of int, shape (2, rows, cols)
         Only if ``return_indices``: ``indices[0]`` is the row and ``indices[1]``
         the column of a nearest occupied cell (one of them when several are
-        equally near), ``-1`` if no cell is occupied.  The dtype is int32 unless
-        the grid is too large for it.
+        equally near), ``-1`` if no cell is occupied.
 
     Notes
     -----
@@ -407,16 +424,25 @@ def _transform(occupied: npt.ArrayLike, return_indices: bool, squared: bool
     """
     occ = _as_grid(occupied)
     n_rows, n_cols = occ.shape
-    distance = np.full((n_rows, n_cols), np.inf)
-    index_dtype = _int_dtype(max(n_rows, n_cols))
-    indices = np.full((2, n_rows, n_cols), -1, dtype=index_dtype) if return_indices else None
+    if index_dtype is None:
+        index_dtype = _int_dtype(max(n_rows, n_cols))
     if occ.size == 0 or not occ.any():
-        return distance, indices
+        indices = (np.full((2, n_rows, n_cols), -1, dtype=index_dtype) if return_indices
+                   else None)
+        return np.full((n_rows, n_cols), np.inf, dtype=dtype), indices
     # Pass 2 runs along the shorter axis; lanes are the longer one.  lines[p, l] is
     # the cell at coordinate p along the pass-2 axis and l along the lanes.
     lanes_are_cols = n_rows <= n_cols
     lines = occ if lanes_are_cols else np.ascontiguousarray(occ.T)
     n_pos, n_lanes = lines.shape
+    # The outputs are written lane by lane, so they are laid out by lane (contiguous
+    # writes) and every lane is written (no fill needed).
+    by_lane = np.empty((n_lanes, n_pos), dtype=dtype)
+    distance = by_lane.T if lanes_are_cols else by_lane
+    indices = None
+    if return_indices:
+        lane_major = np.empty((2, n_lanes, n_pos), dtype=index_dtype)
+        indices = lane_major.transpose(0, 2, 1) if lanes_are_cols else lane_major
     offset, near = nearest_in_lines(lines, return_indices)
     work = _int_dtype((n_pos - 1) ** 2 + (n_lanes - 1) ** 2)
     h2 = offset.astype(work, copy=False)
@@ -433,7 +459,7 @@ def _transform(occupied: npt.ArrayLike, return_indices: bool, squared: bool
         if squared:
             out[l0:l1] = d2
         else:
-            np.sqrt(d2, out=out[l0:l1], dtype=np.float64)
+            out[l0:l1] = np.sqrt(d2, dtype=np.float64)
         if indices is not None:
             pos_out[l0:l1] = arg
             flat = arg.astype(np.int64) * n_lanes

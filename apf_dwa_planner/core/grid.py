@@ -232,14 +232,16 @@ class PreparedMap:
         framed[1:-1, 1:-1] = grid.occupied
         self.occupied = framed
         self.boundary = framed & _dilate8(~framed)
-        distance, nearest = edt_indices(framed)
-        self.distance = (distance * grid.resolution).astype(np.float32)
-        # Storing in float32 rounds by at most half an ulp: lower bounds give up one.
-        largest = float(self.distance.max()) if self.distance.size else 0.0
-        self.rounding = largest * 2.0 ** -23 + 1e-12
         index_type = np.int16 if max(rows, cols) + 2 < 32767 else np.int32
-        self.nearest_row = nearest[0].astype(index_type)
-        self.nearest_col = nearest[1].astype(index_type)
+        distance, nearest = edt_indices(framed, np.float32, index_type)
+        distance *= np.float32(grid.resolution)
+        self.distance = distance
+        # In float32 the distance is rounded twice (the square root, the scaling), each by
+        # at most half an ulp: lower bounds give up two ulps of the largest value.
+        largest = float(distance.max()) if distance.size else 0.0
+        self.rounding = largest * 2.0 ** -22 + 1e-12
+        self.nearest_row = nearest[0]
+        self.nearest_col = nearest[1]
 
 
 class GridField:

@@ -91,3 +91,16 @@ def test_non_boolean_input_and_bad_shape():
     assert edt(np.zeros((0, 5), dtype=bool)).shape == (0, 5)
     with pytest.raises(ValueError):
         edt(np.zeros((2, 2, 2), dtype=bool))
+
+
+@pytest.mark.parametrize('shape', [(37, 61), (61, 37)])
+def test_narrow_types_give_the_same_transform(shape):
+    """float32 distances and int16 indices (a map's preparation) round the exact values once."""
+    rng = np.random.default_rng(5)
+    occupied = rng.random(shape) < 0.05
+    exact, indices = edt_indices(occupied)
+    narrow, narrow_indices = edt_indices(occupied, np.float32, np.int16)
+    assert narrow.dtype == np.float32 and narrow_indices.dtype == np.int16
+    assert np.array_equal(narrow, exact.astype(np.float32))
+    check_indices(occupied, exact, narrow_indices.astype(np.int64))
+    assert np.array_equal(brute_edt(occupied), exact)
