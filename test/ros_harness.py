@@ -35,9 +35,9 @@ import uuid
 from apf_dwa_planner.core.geometry import segments_clear
 from apf_dwa_planner.ros import client
 from apf_dwa_planner.ros.client import PlannerClient
-from apf_dwa_planner.ros.conversions import map_msg
 from apf_dwa_planner.ros.conversions import plan_request as plan_request_of
 from apf_dwa_planner.ros.conversions import stamp_key
+from apf_dwa_planner.ros.map_conversions import map_msg
 from apf_dwa_planner.ros.markers import obstacles_to_markers
 from apf_dwa_planner.ros.node import PlannerNode
 from apf_dwa_planner.ros.status import status_values

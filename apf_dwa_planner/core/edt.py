@@ -351,11 +351,12 @@ def edt(occupied: npt.ArrayLike) -> npt.NDArray[np.float64]:
         0 on occupied cells, ``inf`` everywhere if no cell is occupied.
 
     """
-    return _transform(occupied, False, False)[0]
+    distance = _transform(occupied, False, False)[0]
+    return distance.astype(np.float64, copy=False)
 
 
 def edt_indices(occupied: npt.ArrayLike, dtype: npt.DTypeLike = np.float64,
-                index_dtype: npt.DTypeLike = None
+                index_dtype: Optional[npt.DTypeLike] = None
                 ) -> Tuple[npt.NDArray[np.floating], IntArray]:
     """
     :func:`edt` and, for every cell, the row and column of a nearest occupied cell.
@@ -382,7 +383,7 @@ def edt_indices(occupied: npt.ArrayLike, dtype: npt.DTypeLike = np.float64,
 
 
 def _transform(occupied: npt.ArrayLike, return_indices: bool, squared: bool,
-               dtype: npt.DTypeLike = np.float64, index_dtype: npt.DTypeLike = None
+               dtype: npt.DTypeLike = np.float64, index_dtype: Optional[npt.DTypeLike] = None
                ) -> Tuple[npt.NDArray[np.floating], Optional[IntArray]]:
     """
     Exact Euclidean distance from every cell centre to the nearest occupied one.

@@ -70,9 +70,9 @@ from apf_dwa_planner.core.geometry import FloatArray
 from apf_dwa_planner.core.geometry import format_point
 from apf_dwa_planner.core.geometry import in_bounds
 from apf_dwa_planner.core.geometry import path_length
-from apf_dwa_planner.core.grid import GridField
 from apf_dwa_planner.core.grid import OccupancyMap
 from apf_dwa_planner.core.grid import PreparedMap
+from apf_dwa_planner.core.gridfield import GridField
 from apf_dwa_planner.core.navigation import NavigationWalk
 from apf_dwa_planner.core.obstacles import DiscField
 from apf_dwa_planner.core.result import Escape

@@ -29,7 +29,7 @@ from apf_dwa_planner.core.geometry import FloatArray
 from apf_dwa_planner.core.geometry import format_point
 from apf_dwa_planner.core.geometry import in_bounds
 from apf_dwa_planner.core.geometry import TIE
-from apf_dwa_planner.core.grid import GridField
+from apf_dwa_planner.core.gridfield import GridField
 from apf_dwa_planner.core.obstacles import DiscField
 from apf_dwa_planner.core.result import Escape
 from apf_dwa_planner.core.result import Fallback

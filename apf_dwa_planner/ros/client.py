@@ -43,13 +43,13 @@ from apf_dwa_planner.ros.answers import Answer
 from apf_dwa_planner.ros.answers import make_answer
 from apf_dwa_planner.ros.answers import OutputLog
 from apf_dwa_planner.ros.conversions import goal_msg
-from apf_dwa_planner.ros.conversions import map_msg
 from apf_dwa_planner.ros.conversions import parameter_msg
 from apf_dwa_planner.ros.conversions import ParameterInput
 from apf_dwa_planner.ros.conversions import path_from_msg
 from apf_dwa_planner.ros.conversions import plan_request
 from apf_dwa_planner.ros.conversions import Stamp
 from apf_dwa_planner.ros.conversions import stamp_text
+from apf_dwa_planner.ros.map_conversions import map_msg
 from apf_dwa_planner.ros.markers import obstacles_to_markers
 from apf_dwa_planner.ros.parameters import NODE_NAME
 from apf_dwa_planner.ros.process import planner_command

@@ -22,8 +22,6 @@ from typing import Dict, FrozenSet, List, Optional, Tuple
 from apf_dwa_planner.core import plan
 from apf_dwa_planner.core import PlanResult
 from apf_dwa_planner.core.grid import PreparedMap
-from apf_dwa_planner.ros.conversions import map_values
-from apf_dwa_planner.ros.conversions import MapValues
 from apf_dwa_planner.ros.conversions import orientation_note
 from apf_dwa_planner.ros.conversions import path_to_msg
 from apf_dwa_planner.ros.conversions import pose_problem
@@ -31,6 +29,8 @@ from apf_dwa_planner.ros.conversions import pose_xy
 from apf_dwa_planner.ros.conversions import stamp_is_zero
 from apf_dwa_planner.ros.conversions import stamp_text
 from apf_dwa_planner.ros.conversions import unit_quaternion
+from apf_dwa_planner.ros.map_conversions import map_values
+from apf_dwa_planner.ros.map_conversions import MapValues
 from apf_dwa_planner.ros.markers import MarkerStore
 from apf_dwa_planner.ros.parameters import NODE_NAME
 from apf_dwa_planner.ros.parameters import NodeParameters
@@ -268,7 +268,7 @@ class PlannerNode(Node):
         """
         Check a map and plan on it from now on; replan to the active goal when it changed.
 
-        The map is checked whole (:func:`~apf_dwa_planner.ros.conversions.map_values`, the
+        The map is checked whole (:func:`~apf_dwa_planner.ros.map_conversions.map_values`, the
         size before any array is made), its cells become obstacles by ``occupied_threshold``
         and ``unknown_is_obstacle``, and its distance transform is computed once, here, for
         every later plan. A refused map leaves the previous one in use and logs one warning

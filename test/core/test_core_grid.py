@@ -12,10 +12,10 @@ from apf_dwa_planner.core import plan
 from apf_dwa_planner.core import PlannerConfig
 from apf_dwa_planner.core import PlanStatus
 from apf_dwa_planner.core.geometry import segments_clear
-from apf_dwa_planner.core.grid import GridField
 from apf_dwa_planner.core.grid import MAX_CELLS
 from apf_dwa_planner.core.grid import OccupancyMap
 from apf_dwa_planner.core.grid import PreparedMap
+from apf_dwa_planner.core.gridfield import GridField
 from apf_dwa_planner.core.obstacles import DiscField
 from apf_dwa_planner.tools import maps
 from apf_dwa_planner.tools.grid_reference import square_clearance

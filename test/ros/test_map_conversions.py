@@ -1,9 +1,9 @@
 """
 Unit tests of the map conversions (no DDS, no spinning): ``nav_msgs/OccupancyGrid`` to cells.
 
-:func:`apf_dwa_planner.ros.conversions.map_values` checks a message and reads its cells,
-:meth:`~apf_dwa_planner.ros.conversions.MapValues.occupancy` makes the core's map, and
-:func:`~apf_dwa_planner.ros.conversions.map_msg` (the client's) builds a message. The refused
+:func:`apf_dwa_planner.ros.map_conversions.map_values` checks a message and reads its cells,
+:meth:`~apf_dwa_planner.ros.map_conversions.MapValues.occupancy` makes the core's map, and
+:func:`~apf_dwa_planner.ros.map_conversions.map_msg` (the client's) builds a message. The refused
 messages are the table :data:`ros_harness.BAD_MAPS`, which the node tests send over ROS.
 """
 
@@ -13,11 +13,11 @@ import time
 import tracemalloc
 
 from apf_dwa_planner.core.grid import PreparedMap
-from apf_dwa_planner.ros.conversions import map_msg
-from apf_dwa_planner.ros.conversions import map_values
-from apf_dwa_planner.ros.conversions import planar_yaw
 from apf_dwa_planner.ros.conversions import stamp_text
 from apf_dwa_planner.ros.conversions import yaw_quaternion
+from apf_dwa_planner.ros.map_conversions import map_msg
+from apf_dwa_planner.ros.map_conversions import map_values
+from apf_dwa_planner.ros.map_conversions import planar_yaw
 from apf_dwa_planner.tools import maps
 from geometry_msgs.msg import Quaternion
 from nav_msgs.msg import OccupancyGrid

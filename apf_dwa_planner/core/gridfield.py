@@ -1,0 +1,473 @@
+"""
+The planner's questions on a map: clearance, repulsion, blocked directions, segment tests.
+
+:class:`GridField` answers for a :class:`~apf_dwa_planner.core.grid.PreparedMap` (and any
+circles besides) what :class:`~apf_dwa_planner.core.obstacles.DiscField` answers for circles,
+so the walk, the escapes and the shortening run unchanged on a map. The model (cells as
+circumscribed discs, outside occupied, repulsion from the nearest obstacle, bounds then exact
+tests) is described in :mod:`~apf_dwa_planner.core.grid`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import List, Optional, Tuple
+
+from apf_dwa_planner.core.escape import Arc
+from apf_dwa_planner.core.forces import repulsive_magnitude
+from apf_dwa_planner.core.forces import repulsive_potential_term
+from apf_dwa_planner.core.geometry import BoolArray
+from apf_dwa_planner.core.geometry import ComplexArray
+from apf_dwa_planner.core.geometry import fan_clear
+from apf_dwa_planner.core.geometry import FloatArray
+from apf_dwa_planner.core.grid import PreparedMap
+from apf_dwa_planner.core.obstacles import disc_arcs_pair
+from apf_dwa_planner.core.obstacles import DiscField
+from apf_dwa_planner.core.shortening import DiscShortcuts
+import numpy as np
+import numpy.typing as npt
+
+REPULSION_DEPTH = 0.25
+"""Depth, in cells, of a drawn edge's nearest occupied centre inside the edge (calibrated)."""
+
+
+class GridField:
+    """
+    An occupancy map (and circles besides) as the planner queries them.
+
+    Parameters
+    ----------
+    prepared : PreparedMap
+        The map and its distance transform.
+    reach : float
+        Largest surface distance in m at which an obstacle matters to a single-point query
+        (as for :class:`~apf_dwa_planner.core.obstacles.DiscField`).
+    skin : float
+        How far in m a query may lie from the neighbour list's anchor.
+    circles : ndarray, shape (N, 3)
+        Further circular obstacles (x, y, r) in m (markers, static obstacles).
+    safety_reach : float
+        Surface distance in m within which the discs of the map's cells are listed for the
+        exact tests of steps and arcs (the follower's look-ahead plus the margin).
+
+    """
+
+    def __init__(self, prepared: PreparedMap, reach: float, skin: float, circles: FloatArray,
+                 safety_reach: float) -> None:
+        grid = prepared.grid
+        self.grid = grid
+        self.reach = reach
+        self.skin = skin
+        self.safety_reach = safety_reach
+        self.h = grid.resolution
+        self.disc_radius = grid.resolution * math.sqrt(0.5)
+        # rho of the repulsion: the distance to the nearest occupied centre less a quarter
+        # cell (REPULSION_DEPTH), from the distance to its disc.
+        self._rho_shift = self.disc_radius - REPULSION_DEPTH * grid.resolution
+        self.circles = DiscField(circles, reach, skin)
+        self.obstacles = circles            # the circles; the map is ``grid``
+        self._occupied = prepared.occupied
+        self._boundary = prepared.boundary
+        self._distance = prepared.distance
+        self._rounding = prepared.rounding
+        self._nearest_row = prepared.nearest_row
+        self._nearest_col = prepared.nearest_col
+        x, y, yaw = grid.origin
+        self._origin = complex(x, y)
+        self._to_map = complex(math.cos(yaw), -math.sin(yaw))
+        self._to_world = complex(math.cos(yaw), math.sin(yaw))
+        self.anchor = complex(math.inf, math.inf)
+        self.near: List[Tuple[complex, float]] = []
+
+    # --- cells ---------------------------------------------------------------------------
+
+    def _cell(self, p: complex) -> Tuple[int, int, complex]:
+        """Return the framed cell (row, col) holding ``p`` and its centre (world frame)."""
+        m = (p - self._origin) * self._to_map
+        h = self.h
+        rows, cols = self._occupied.shape
+        col = min(max(int(math.floor(m.real / h)) + 1, 0), cols - 1)
+        row = min(max(int(math.floor(m.imag / h)) + 1, 0), rows - 1)
+        return row, col, self._centre(row, col)
+
+    def _centre(self, row: int, col: int) -> complex:
+        """World-frame centre of the framed cell (row, col)."""
+        m = complex((col - 0.5) * self.h, (row - 0.5) * self.h)
+        return m * self._to_world + self._origin
+
+    def _cells(self, points: ComplexArray
+               ) -> Tuple[npt.NDArray[np.intp], npt.NDArray[np.intp], ComplexArray]:
+        """:meth:`_cell` for many points."""
+        m = (points - self._origin) * self._to_map
+        rows, cols = self._occupied.shape
+        col = np.clip(np.floor(m.real / self.h).astype(np.intp) + 1, 0, cols - 1)
+        row = np.clip(np.floor(m.imag / self.h).astype(np.intp) + 1, 0, rows - 1)
+        centres = ((col - 0.5) * self.h + 1j * (row - 0.5) * self.h) * self._to_world
+        return row, col, centres + self._origin
+
+    def discs_near(self, p: complex, radius: float) -> List[Tuple[complex, float]]:
+        """
+        Return the map's obstacle discs (boundary cells) that may lie within ``radius`` of ``p``.
+
+        Parameters
+        ----------
+        p : complex
+            World point in m.
+        radius : float
+            Surface distance in m.
+
+        Returns
+        -------
+        list of (complex, float)
+            Centres (world frame) and the disc radius, in m.
+
+        """
+        row, col, _ = self._cell(p)
+        span = int(math.ceil((radius + self.disc_radius) / self.h)) + 1
+        r0, c0 = max(row - span, 0), max(col - span, 0)
+        block = self._boundary[r0:row + span + 1, c0:col + span + 1]
+        rr, cc = np.nonzero(block)
+        if len(rr) == 0:
+            return []
+        m = ((cc + c0 - 0.5) * self.h) + 1j * ((rr + r0 - 0.5) * self.h)
+        centres = m * self._to_world + self._origin
+        close = np.abs(centres - p) - self.disc_radius <= radius
+        return [(c, self.disc_radius) for c in centres[close].tolist()]
+
+    # --- the walk's single-point questions -------------------------------------------------
+
+    def update(self, q: complex, radius: float = 0.0) -> None:
+        """Make the lists exact for queries within ``radius`` of ``q``."""
+        self.circles.update(q, radius)
+        if abs(q - self.anchor) + radius <= self.skin:
+            return
+        self.anchor = q
+        self.near = self.discs_near(q, self.safety_reach + self.skin) + self.circles.near
+
+    def _map_clearance(self, p: complex) -> Tuple[float, float, complex]:
+        """
+        Bounds of the distance from ``p`` to the map's discs, and the way to the nearest.
+
+        Returns
+        -------
+        lower, upper : float
+            The distance to the nearest disc lies between them (m).
+        towards : complex
+            Unit vector from ``p`` towards the nearest occupied cell's centre (0 on it).
+
+        """
+        row, col, centre = self._cell(p)
+        lower = (float(self._distance[row, col]) - abs(p - centre) - self.disc_radius
+                 - self._rounding)
+        nearest = self._centre(int(self._nearest_row[row, col]),
+                               int(self._nearest_col[row, col]))
+        offset = nearest - p
+        dist = abs(offset)
+        return lower, dist - self.disc_radius, (offset / dist if dist > 0.0 else 0j)
+
+    def _exact_map_clearance(self, p: complex, upper: float) -> float:
+        """Return the distance from ``p`` to the map discs (m), known to be at most ``upper``."""
+        best = upper
+        for centre, radius in self.discs_near(p, max(upper, 0.0) + self.h):
+            gap = abs(p - centre) - radius
+            if gap < best:
+                best = gap
+        return best
+
+    def clearance(self, p: complex) -> float:
+        """
+        Distance in m from ``p`` to the nearest obstacle (at most :attr:`horizon`).
+
+        Exact wherever it is below the margin plus a step (``safety_reach``), else a lower
+        bound.
+        """
+        lower, upper, _ = self._map_clearance(p)
+        value = lower if lower >= self.safety_reach else self._exact_map_clearance(p, upper)
+        return min(value, self.circles.clearance(p), self.reach)
+
+    @property
+    def horizon(self) -> float:
+        """Clearance in m reported where nothing is within ``reach``."""
+        return self.reach
+
+    def nearest(self, p: complex) -> Tuple[float, complex]:
+        """Clearance of ``p`` and the unit direction towards the nearest obstacle."""
+        lower, upper, towards = self._map_clearance(p)
+        value, direction = self.circles.nearest(p)
+        if upper < value:
+            return max(lower, min(upper, self.reach)), towards
+        return value, direction
+
+    def repulsion(self, q: complex, k_rep: float, inv_rho_0: float) -> complex:
+        """Repulsion of the nearest map obstacle plus that of the circles (m/s^2)."""
+        return self.probe(q, k_rep, inv_rho_0)[1]
+
+    def probe(self, p: complex, k_rep: float, inv_rho_0: float) -> Tuple[float, complex]:
+        """Clearance of ``p`` (as :meth:`clearance`) and the repulsive force there."""
+        lower, upper, towards = self._map_clearance(p)
+        rho = upper + self._rho_shift
+        force = -repulsive_magnitude(rho, k_rep, inv_rho_0) * towards if towards else 0j
+        circles, circle_force = self.circles.probe(p, k_rep, inv_rho_0)
+        value = lower if lower >= self.safety_reach else self._exact_map_clearance(p, upper)
+        return min(value, circles, self.reach), force + circle_force
+
+    def repulsive_potential(self, q: complex, k_rep: float, inv_rho_0: float) -> float:
+        """Repulsive potential of the nearest map obstacle plus that of the circles."""
+        _, upper, _ = self._map_clearance(q)
+        return (repulsive_potential_term(upper + self._rho_shift, k_rep, inv_rho_0)
+                + self.circles.repulsive_potential(q, k_rep, inv_rho_0))
+
+    def step_clear(self, a: complex, b: complex, margin: float,
+                   clearance_b: Optional[float] = None) -> bool:
+        """
+        Whether the step ``a -> b`` keeps ``margin`` from the map's discs and the circles.
+
+        ``b`` within ``skin`` of the list's anchor; as
+        :meth:`~apf_dwa_planner.core.obstacles.DiscField.step_clear` over the listed discs.
+        """
+        if clearance_b is None:
+            clearance_b = self.clearance(b)
+        if clearance_b < margin:
+            return False
+        if clearance_b >= margin + abs(b - a):
+            return True
+        return DiscField.segment_clear_of(self.near, a, b, margin)
+
+    def blocked_arcs(self, q: complex, length: float, margin: float) -> List[Arc]:
+        """Directions in which a step of ``length`` from ``q`` would break the margin."""
+        if length + margin > self.safety_reach:
+            discs = self.discs_near(q, length + margin) + self.circles.near
+            return disc_arcs_pair(q, discs, length, margin, length, margin)[0]
+        return self.blocked_arcs_pair(q, length, margin, length, margin)[0]
+
+    def blocked_arcs_pair(self, q: complex, length: float, margin: float,
+                          long_length: float, long_margin: float
+                          ) -> Tuple[List[Arc], List[Arc]]:
+        """:meth:`blocked_arcs` for a step and a longer look-ahead, over the listed discs."""
+        return disc_arcs_pair(q, self.near, length, margin, long_length, long_margin)
+
+    # --- array questions -----------------------------------------------------------------
+
+    def clearances(self, points: ComplexArray) -> FloatArray:
+        """Estimates of the clearance of many points (the score's dist term), in m."""
+        row, col, _ = self._cells(points)
+        nearest = (((self._nearest_col[row, col] - 0.5) * self.h
+                    + 1j * (self._nearest_row[row, col] - 0.5) * self.h) * self._to_world
+                   + self._origin)
+        out = np.abs(points - nearest) - self.disc_radius
+        np.minimum(out, self.circles.clearances(points), out=out)
+        return np.minimum(out, self.reach)
+
+    def _outside(self, mx: FloatArray, my: FloatArray) -> FloatArray:
+        """Distance in m of map-frame coordinates from the map's rectangle (0 inside)."""
+        rows, cols = self.grid.shape
+        dx = np.maximum(np.maximum(-mx, mx - cols * self.h), 0.0)
+        dy = np.maximum(np.maximum(-my, my - rows * self.h), 0.0)
+        return np.hypot(dx, dy)
+
+    def clearance_bounds(self, points: ComplexArray) -> Tuple[FloatArray, FloatArray]:
+        """
+        Lower and upper bounds in m of the distance of many points to the map's discs.
+
+        A point outside the map is in occupied space: both bounds are then minus its
+        distance from the map (and at most minus the disc radius).
+        """
+        row, col, centres = self._cells(points)
+        lower = (self._distance[row, col] - np.abs(points - centres) - self.disc_radius
+                 - self._rounding)
+        nearest = (((self._nearest_col[row, col] - 0.5) * self.h
+                    + 1j * (self._nearest_row[row, col] - 0.5) * self.h) * self._to_world
+                   + self._origin)
+        upper = np.abs(points - nearest) - self.disc_radius
+        m = (points - self._origin) * self._to_map
+        outside = self._outside(m.real, m.imag)
+        out = outside > 0.0
+        if out.any():
+            value = -outside[out] - self.disc_radius
+            lower = lower.astype(np.float64)
+            lower[out] = np.minimum(lower[out], value)
+            upper[out] = np.minimum(upper[out], value)
+        return lower.astype(np.float64), upper
+
+    def extent(self) -> Optional[Tuple[float, float, float, float]]:
+        """World-frame bounding box of the map (and the circles) in m."""
+        box = self.grid.extent()
+        circles = self.circles.extent()
+        if circles is None:
+            return box
+        return (min(box[0], circles[0]), min(box[1], circles[1]), max(box[2], circles[2]),
+                max(box[3], circles[3]))
+
+    def discs_in_box(self, points: ComplexArray, pad: float) -> Tuple[ComplexArray, FloatArray]:
+        """
+        Return the map's discs (boundary cells) within the map-frame bounding box of ``points``.
+
+        Parameters
+        ----------
+        points : ndarray of complex, shape (K,)
+            World points in m.
+        pad : float
+            Extra distance in m around the box.
+
+        Returns
+        -------
+        centres : ndarray of complex, shape (D,)
+            World-frame centres in m.
+        radii : ndarray, shape (D,)
+            The disc radius, once per centre.
+
+        """
+        m = (points - self._origin) * self._to_map
+        h = self.h
+        rows, cols = self._occupied.shape
+        grow = (pad + self.disc_radius) / h + 1.0
+        c0 = max(int(math.floor(m.real.min() / h - grow)) + 1, 0)
+        c1 = min(int(math.ceil(m.real.max() / h + grow)) + 2, cols)
+        r0 = max(int(math.floor(m.imag.min() / h - grow)) + 1, 0)
+        r1 = min(int(math.ceil(m.imag.max() / h + grow)) + 2, rows)
+        rr, cc = np.nonzero(self._boundary[r0:r1, c0:c1])
+        centres = (((cc + c0 - 0.5) * h + 1j * ((rr + r0 - 0.5) * h)) * self._to_world
+                   + self._origin)
+        return centres, np.full(len(centres), self.disc_radius)
+
+    def _samples(self, starts: ComplexArray, ends: ComplexArray, spacing: float
+                 ) -> Tuple[ComplexArray, FloatArray, FloatArray, npt.NDArray[np.intp],
+                            npt.NDArray[np.intp], FloatArray]:
+        """
+        Sample segments at most ``spacing`` apart, both ends included.
+
+        Returns the samples, their lower and upper clearance bounds (m), the index of each
+        segment's first sample, its number of samples, and its actual spacing (m).
+        """
+        lengths = np.abs(ends - starts)
+        counts = np.ceil(lengths / spacing).astype(np.intp) + 1
+        first = np.cumsum(counts) - counts
+        owner = np.repeat(np.arange(len(starts)), counts)
+        offsets = np.arange(len(owner)) - np.repeat(first, counts)
+        share = offsets / np.repeat(counts - 1, counts).clip(min=1)
+        samples = starts[owner] + (ends - starts)[owner] * share
+        lower, upper = self.clearance_bounds(samples)
+        return samples, lower, upper, first, counts, lengths / np.maximum(counts - 1, 1)
+
+    def segments_clear_map(self, starts: ComplexArray, ends: ComplexArray, margin: float
+                           ) -> BoolArray:
+        """
+        Run the rectangle test of every segment against the map's discs (not the circles).
+
+        The distance field settles most segments on samples: a segment is clear when every
+        sample's lower bound is at least the margin plus half the spacing (the clearance is
+        1-Lipschitz along it), blocked when a sample's upper bound (its exact distance to
+        one disc) is below the margin. Samples ``margin`` apart (at least a cell) come first,
+        then a cell apart for the segments left open. What is still open is tested exactly
+        (:func:`~apf_dwa_planner.core.geometry.fan_clear`) against the discs near its weak
+        samples, the only ones that can come within the margin of it.
+        """
+        clear = np.zeros(len(starts), dtype=bool)
+        open_ = np.arange(len(starts))
+        for spacing in ((max(margin, self.h), self.h) if margin > self.h else (self.h,)):
+            samples, lower, upper, first, counts, gaps = self._samples(
+                starts[open_], ends[open_], spacing)
+            sure = np.minimum.reduceat(lower, first) - 0.5 * gaps >= margin
+            blocked = np.minimum.reduceat(upper, first) < margin
+            clear[open_[sure]] = True
+            keep = ~(sure | blocked)
+            open_, first, counts, gaps = open_[keep], first[keep], counts[keep], gaps[keep]
+            if len(open_) == 0:
+                return clear
+        for k, at, count, gap in zip(open_.tolist(), first.tolist(), counts.tolist(),
+                                     gaps.tolist()):
+            part = slice(at, at + count)
+            weak = samples[part][lower[part] - 0.5 * gap < margin]
+            centres, radii = self.discs_in_box(weak, margin + gap)
+            clear[k] = bool(fan_clear(complex(starts[k]), np.array([ends[k]]), centres, radii,
+                                      margin)[0])
+        return clear
+
+    def global_clearance(self, points: FloatArray) -> FloatArray:
+        """Exact clearance of points against the map's discs and every circle (m)."""
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        z = pts[:, 0] + 1j * pts[:, 1]
+        lower, upper = self.clearance_bounds(z)
+        out = np.array([lo if lo >= self.safety_reach
+                        else self._exact_map_clearance(complex(p), float(up))
+                        for p, lo, up in zip(z.tolist(), lower.tolist(), upper.tolist())])
+        return np.minimum(out, self.circles.global_clearance(pts))
+
+    def segments_clear(self, start: FloatArray, end: FloatArray, margin: float) -> BoolArray:
+        """Run the rectangle test of every segment against the map and every circle."""
+        a = np.asarray(start, dtype=np.float64).reshape(-1, 2)
+        b = np.asarray(end, dtype=np.float64).reshape(-1, 2)
+        a, b = np.broadcast_arrays(a, b)
+        clear = self.circles.segments_clear(a, b, margin)
+        clear &= self.segments_clear_map(a[:, 0] + 1j * a[:, 1], b[:, 0] + 1j * b[:, 1],
+                                         margin)
+        return clear
+
+    def grid_clearance(self, xs: FloatArray, ys: FloatArray, cap: float
+                       ) -> Tuple[FloatArray, FloatArray]:
+        """
+        Lower and upper bounds of the clearance at grid points, for the fallback (m).
+
+        For a map without yaw the lattice's rows and columns fall on rows and columns of
+        cells, so the bounds of :meth:`clearance_bounds` are gathered row by column.
+        """
+        shape = (len(ys), len(xs))
+        if self._to_map == 1.0:
+            h = self.h
+            rows, cols = self._occupied.shape
+            mx, my = xs - self._origin.real, ys - self._origin.imag
+            col = np.clip(np.floor(mx / h).astype(np.intp) + 1, 0, cols - 1)
+            row = np.clip(np.floor(my / h).astype(np.intp) + 1, 0, rows - 1)
+            dx, dy = mx - (col - 0.5) * h, my - (row - 0.5) * h
+            lower = (self._distance[np.ix_(row, col)]
+                     - np.hypot(dx[None, :], dy[:, None]) - self.disc_radius - self._rounding)
+            near_x = (self._nearest_col[np.ix_(row, col)] - 0.5) * h - mx[None, :]
+            near_y = (self._nearest_row[np.ix_(row, col)] - 0.5) * h - my[:, None]
+            upper = np.hypot(near_x, near_y) - self.disc_radius
+            outside = self._outside(mx[None, :], my[:, None])
+            value = np.where(outside > 0.0, -outside - self.disc_radius, np.inf)
+            lower, upper = np.minimum(lower, value), np.minimum(upper, value)
+        else:
+            points = (xs[None, :] + 1j * ys[:, None]).reshape(-1)
+            flat_lower, flat_upper = self.clearance_bounds(points)
+            lower, upper = flat_lower.reshape(shape), flat_upper.reshape(shape)
+        circles = self.circles.grid_clearance(xs, ys, cap)
+        return (np.minimum(lower, circles).astype(np.float64),
+                np.minimum(np.minimum(upper, circles), cap).astype(np.float64))
+
+    def shortcut_tester(self, margin: float) -> 'GridShortcuts':
+        """Return the shortening's tester for this map and its circles."""
+        return GridShortcuts(self, margin)
+
+
+class GridShortcuts(DiscShortcuts):
+    """
+    The shortening's questions on a map: fans of shortcuts, single segments, a final check.
+
+    Fans are certified by the distance field where they can be and tested against the
+    cells' discs in their bounding box otherwise; the taut pull lists the discs round its
+    path as for circles.
+    """
+
+    def __init__(self, field: GridField, margin: float) -> None:
+        super().__init__(field.obstacles, margin)
+        self.field = field
+
+    def fan(self, anchor: complex, targets: ComplexArray) -> BoolArray:
+        """Which shortcuts ``anchor -> targets[k]`` keep the margin from map and circles."""
+        clear = super().fan(anchor, targets)
+        if len(targets) == 0:
+            return clear
+        starts = np.full(len(targets), anchor, dtype=np.complex128)
+        clear &= self.field.segments_clear_map(starts, targets, self.margin)
+        return clear
+
+    def keep_near(self, points: List[complex], slack: float) -> None:
+        """List the circles and the map's discs within ``slack`` of the box of ``points``."""
+        super().keep_near(points, slack)
+        centres, radii = self.field.discs_in_box(np.array(points), slack)
+        self.listed = self.listed + list(zip(centres.tolist(), radii.tolist()))
+
+    def verify(self, path: FloatArray) -> bool:
+        """Whether every segment of ``path`` keeps the margin from the map and the circles."""
+        return bool(self.field.segments_clear(path[:-1], path[1:], self.margin).all())
