@@ -153,10 +153,8 @@ def disc_repulsion_at(q: complex, discs: Iterable[Tuple[complex, float]], k_rep:
         Robot position in m.
     discs : iterable of (complex, float)
         Obstacle centres (as complex numbers, in m) and radii in m.
-    k_rep : float
-        Repulsive gain in m^3/s^2.
-    inv_rho_0 : float
-        ``1 / rho_0`` in 1/m.
+    k_rep, inv_rho_0 : float
+        As for :func:`repulsive_potential_term` (m^3/s^2 and 1/m).
 
     Returns
     -------

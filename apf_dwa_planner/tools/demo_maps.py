@@ -38,15 +38,9 @@ class DemoMap:
     """
     A map scene of the demo.
 
-    Attributes
-    ----------
-    scene : Scene
-        Start and goal (no circles, no world bounds: the map bounds the world).
-    map_file : MapFile
-        The OccupancyGrid values, resolution and origin sent to the node.
-    source : str
-        Where the map comes from, for the printed summary.
-
+    ``scene`` gives the start and the goal (no circles, no world bounds: the map bounds the
+    world), ``map_file`` the OccupancyGrid values, resolution and origin sent to the node,
+    ``source`` where the map comes from (for the printed summary).
     """
 
     scene: Scene

@@ -164,22 +164,9 @@ class MapFile:
         """
         Return the cells the planner treats as obstacles, by the node's rule.
 
-        Parameters
-        ----------
-        occupied_threshold : int
-            A value at or above it is an obstacle (the node's ``occupied_threshold``).
-        unknown_is_obstacle : bool
-            Whether -1 (unknown) is an obstacle (the node's ``unknown_is_obstacle``).
-
-        Returns
-        -------
-        OccupancyMap
-
-        Raises
-        ------
-        ValueError
-            When the core refuses the map (too many cells, a bad resolution or origin).
-
+        The rule's two values are the node's parameters of the same names (see
+        :meth:`~apf_dwa_planner.core.grid.OccupancyMap.from_values`, which raises
+        :class:`ValueError` when the core refuses the map).
         """
         return OccupancyMap.from_values(self.values, self.resolution, self.origin,
                                         occupied_threshold, unknown_is_obstacle)

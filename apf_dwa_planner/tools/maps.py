@@ -28,19 +28,9 @@ class MapScene:
     """
     A map with a start and a goal.
 
-    Attributes
-    ----------
-    name : str
-        Identifier.
-    values : ndarray of int8, shape (rows, cols)
-        OccupancyGrid values.
-    resolution : float
-        Cell side in m.
-    start, goal : (float, float)
-        World points in m.
-    origin : (float, float, float)
-        Map origin (x, y, yaw).
-
+    ``name`` identifies it; ``values`` are its OccupancyGrid values (int8, shape (rows,
+    cols), row 0 at the origin), ``resolution`` the cell side in m, ``start`` and ``goal``
+    world points in m, ``origin`` the map's pose (x, y, yaw).
     """
 
     name: str
