@@ -56,8 +56,8 @@ apf_dwa_planner:
     # Circles always present besides the markers, [x1, y1, r1, x2, y2, r2, ...] [m].
     # double_array: a multiple of 3 numbers, every radius > 0
     static_obstacles: []
-    # Planning method: improved (APF with the boundary-following escape) or classic (plain APF,
-    # fails at a local minimum). string: one of: improved, classic
+    # Planning method: improved (APF with the escape from local minima, see escape) or classic
+    # (plain APF, fails at a local minimum). string: one of: improved, classic
     method: 'improved'
     # Replan to the active goal and publish again when the obstacles (markers,
     # static_obstacles, the map) change. bool

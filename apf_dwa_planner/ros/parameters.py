@@ -64,8 +64,8 @@ NODE_PARAMETERS: Tuple[ParameterSpec, ...] = (
         'Circles always present besides the markers, [x1, y1, r1, x2, y2, r2, ...]', 'm'),
     ParameterSpec(
         'method', 'string', 'improved',
-        'Planning method: improved (APF with the boundary-following escape) or classic '
-        '(plain APF, fails at a local minimum)', choices=tuple(METHODS)),
+        'Planning method: improved (APF with the escape from local minima, see escape) or '
+        'classic (plain APF, fails at a local minimum)', choices=tuple(METHODS)),
     ParameterSpec(
         'replan_on_obstacle_change', 'bool', True,
         'Replan to the active goal and publish again when the obstacles (markers, '
