@@ -21,17 +21,8 @@ PreparedMap` made once per map:
   :class:`~apf_dwa_planner.core.grid.PreparedMap`, for the 1,000 x 1,700 cell warehouse of the
   set (<= 0.5 s) and a 4,000 x 4,000 map of tiled offices (<= 3 s, under 1 GB).
 
-Memory is the growth of the peak resident set of a fresh subprocess across the conversion
-and the preparation, the baseline taken with the interpreter, numpy, the planner and the
-message buffer loaded: what the operating system really gave the process (numpy's buffers,
-the allocator's slack, temporaries at their peak), at no cost to the timing. The peak is the
-one ``resource.getrusage`` reports as ``ru_maxrss``, but read per process as ``VmHWM`` of
-``/proc/self/status`` after resetting it (``/proc/self/clear_refs``) just before the
-conversion: on Linux ``ru_maxrss`` carries the parent's peak across fork and exec (a child of
-a 300 MB process starts at 300 MB), which would hide any growth below the parent's size.
-Without ``/proc`` it falls back to ``ru_maxrss``. ``tracemalloc``'s peak of one more, untimed
-preparation is printed beside it as a check (it sees numpy's allocations only, whether
-touched or not, and slows allocation-heavy code).
+How the ready-to-plan times and the memory are measured (in fresh subprocesses):
+:mod:`map_prep`; the picture: :mod:`map_plot`.
 
 Run ``python bench/maps.py [--quick]``; figures go to ``out/bench/maps.json``, the picture to
 ``out/bench/maps_paths.png``. Times come from this run only: quote ratios, never compare
@@ -41,18 +32,11 @@ absolute times across runs or machines.
 from __future__ import annotations
 
 import argparse
-import array
 from collections import Counter
-import gc
 import json
 import math
 from pathlib import Path
-import resource
-import subprocess
-import sys
-import tempfile
 import time
-import tracemalloc
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from apf_dwa_planner.core import plan
@@ -61,16 +45,19 @@ from apf_dwa_planner.core import PlanResult
 from apf_dwa_planner.core import PlanStatus
 from apf_dwa_planner.core.grid import OccupancyMap
 from apf_dwa_planner.core.grid import PreparedMap
-from apf_dwa_planner.tools import maps as map_tools
 from apf_dwa_planner.tools.grid_reference import square_clearance
 from common import fmt
 from common import out_dir
 from common import pct
 from common import Progress
-from common import pyplot
-from common import save
 from common import stats
 from common import table
+from map_plot import plot
+from map_prep import BIG_SIZE
+from map_prep import big_values
+from map_prep import measure_ready
+from map_prep import prep_worker
+from map_prep import SMALL_SIZE
 import map_set
 from map_set import BenchMap
 from map_set import MapPair
@@ -85,18 +72,8 @@ MAP_TARGETS: Dict[str, Tuple[str, float]] = {
     'ready_big_s': ('<=', 3.0), 'memory_big_mb': ('<', 1024.0)}
 """Target of issue 10 per figure: comparison and bound (for :func:`targets.verdict`)."""
 
-SMALL_SIZE = (1000, 1700)
-"""Columns x rows of the issue's first ready-to-plan map (the warehouse 30 x 51 m, 0.03 m)."""
-
-BIG_SIZE = (4000, 4000)
-"""Columns x rows of the issue's large map (tiled 50 x 40 m offices at 0.05 m)."""
-
 CLEARANCE_CAP = MARGIN + 0.05
 """How far in m :func:`square_clearance` looks round a segment; enough to judge the margin."""
-
-PICTURE_MAPS = ('office_5_50x40_0.03', 'warehouse_7_30x51_0.03', 'maze_15x12_0.04',
-                'warehouse_8_50x40_0.04', 'office_closed_11_30x20_0.05')
-"""Maps drawn in the picture (those of the set that exist; the quick set has others)."""
 
 
 # --- planning --------------------------------------------------------------------------------
@@ -172,133 +149,6 @@ def plan_pairs(bench_maps: Sequence[BenchMap], config: PlannerConfig, repeats: i
             rows.append(row)
             progress.step()
     return rows
-
-
-# --- a new map: conversion, preparation, memory ----------------------------------------------
-
-def big_values(size: Tuple[int, int] = BIG_SIZE) -> Tuple[np.ndarray, float]:
-    """Tile 50 x 40 m offices at 0.05 m into a ``cols`` x ``rows`` map: (values, resolution)."""
-    cols, rows = size
-    tile = map_tools.office(4, 50.0, 40.0, 0.05).values
-    reps = (-(-rows // tile.shape[0]), -(-cols // tile.shape[1]))
-    return np.ascontiguousarray(np.tile(tile, reps)[:rows, :cols]), 0.05
-
-
-def _ready_once(data: array.array, rows: int, cols: int, resolution: float
-                ) -> Tuple[float, float, Any]:
-    """Convert the buffer as the node does and prepare the map: (convert s, prepare s, map)."""
-    t0 = time.perf_counter()
-    grid = OccupancyMap.from_values(np.asarray(data, dtype=np.int8).reshape(rows, cols),
-                                    resolution, (0.0, 0.0, 0.0))
-    t1 = time.perf_counter()
-    prepared = PreparedMap(grid)
-    return t1 - t0, time.perf_counter() - t1, prepared
-
-
-def _resident(reset: bool = False) -> Tuple[float, float, str]:
-    """
-    Return this process's resident set now and at its peak (MiB), and where they come from.
-
-    With ``reset`` the peak is first set back to the current size (Linux's ``clear_refs``).
-    ``VmRSS`` and ``VmHWM`` of ``/proc/self/status`` where there is one, else ``ru_maxrss``
-    for both (see the module docstring).
-    """
-    try:
-        if reset:
-            with open('/proc/self/clear_refs', 'w') as refs:
-                refs.write('5')
-        with open('/proc/self/status') as status:
-            fields = dict(line.split(':', 1) for line in status if ':' in line)
-        now, peak = (float(fields[k].split()[0]) / 1024.0 for k in ('VmRSS', 'VmHWM'))
-        return now, peak, 'VmHWM'
-    except (OSError, KeyError, ValueError):
-        scale = 1024.0 * 1024.0 if sys.platform == 'darwin' else 1024.0
-        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / scale
-        return peak, peak, 'ru_maxrss'
-
-
-def prep_worker(path: str, resolution: float, repeats: int) -> Dict[str, Any]:
-    """
-    Time the conversion and the preparation and measure the peak memory (the subprocess).
-
-    Returns
-    -------
-    dict
-        ``convert_s`` and ``prepare_s`` (one per run), ``baseline_mb``, ``peak_mb`` and
-        ``growth_mb`` (the resident set before and its peak after the first run, MiB; see
-        :func:`_resident`), ``memory_source``, ``kept_mb`` (the arrays
-        the prepared map keeps) and ``tracemalloc_mb`` (peak of one more, untimed run).
-
-    """
-    values = np.load(path)
-    rows, cols = values.shape
-    data = array.array('b', values.tobytes())        # msg.data as rclpy delivers it
-    del values
-    gc.collect()
-    baseline, _, source = _resident(reset=True)
-    out: Dict[str, Any] = {'convert_s': [], 'prepare_s': [], 'cells': rows * cols,
-                           'memory_source': source}
-    for k in range(max(1, repeats)):
-        convert, prepare, prepared = _ready_once(data, rows, cols, resolution)
-        out['convert_s'].append(convert)
-        out['prepare_s'].append(prepare)
-        if k == 0:
-            peak = _resident()[1]
-            kept = sum(a.nbytes for a in (prepared.grid.occupied, prepared.occupied,
-                                          prepared.boundary, prepared.distance,
-                                          prepared.nearest_row, prepared.nearest_col))
-        del prepared
-        gc.collect()
-    tracemalloc.start()
-    _ready_once(data, rows, cols, resolution)
-    traced = tracemalloc.get_traced_memory()[1]
-    tracemalloc.stop()
-    out.update(baseline_mb=baseline, peak_mb=peak, growth_mb=peak - baseline,
-               kept_mb=kept / 2 ** 20, tracemalloc_mb=traced / 2 ** 20)
-    return out
-
-
-def measure_ready(values: np.ndarray, resolution: float, processes: int, repeats: int
-                  ) -> Dict[str, Any]:
-    """
-    Run :func:`prep_worker` on ``values`` in ``processes`` fresh Python processes.
-
-    The first run of each process is a *cold* one, as for the first map a node receives
-    (the memory comes fresh from the operating system); the verdict is on their median. The
-    later runs of a process reuse freed memory (*warm*, as for a map replacing another).
-
-    Returns
-    -------
-    dict
-        The first worker's figures (memory: the largest growth of all), ``cold_s`` and
-        ``warm_s`` (ready = conversion + preparation, in s), ``ready_median_s`` (median of
-        ``cold_s``), ``convert_median_s``, ``size`` (cols, rows).
-
-    """
-    runs: List[Dict[str, Any]] = []
-    with tempfile.TemporaryDirectory() as folder:
-        path = Path(folder) / 'map.npy'
-        np.save(path, values)
-        for _ in range(max(1, processes)):
-            proc = subprocess.run([sys.executable, str(Path(__file__).resolve()),
-                                   '--prep-worker', str(path), '--resolution',
-                                   repr(resolution), '--repeats', str(repeats)],
-                                  capture_output=True, text=True)
-            if proc.returncode != 0:
-                raise RuntimeError(f'the preparation worker failed: '
-                                   f'{proc.stderr.strip()[-400:]}')
-            runs.append(json.loads(proc.stdout.strip().splitlines()[-1]))
-    res = dict(runs[0])
-    ready = [[c + p for c, p in zip(r['convert_s'], r['prepare_s'])] for r in runs]
-    rows, cols = values.shape
-    res.update(size=(cols, rows), processes=len(runs), cold_s=[r[0] for r in ready],
-               warm_s=[t for r in ready for t in r[1:]],
-               growth_mb=max(r['growth_mb'] for r in runs),
-               convert_s=[c for r in runs for c in r['convert_s']],
-               prepare_s=[p for r in runs for p in r['prepare_s']])
-    res.update(ready_median_s=float(np.median(res['cold_s'])),
-               convert_median_s=float(np.median(res['convert_s'])))
-    return res
 
 
 # --- figures ---------------------------------------------------------------------------------
@@ -449,56 +299,6 @@ def summary_lines(res: Dict[str, Any]) -> List[str]:
         names = ', '.join(f'{n} ({s})' for n, s, _ in res['failures'][:8])
         lines.append(f'  not solved: {names}' + (' ...' if len(res['failures']) > 8 else ''))
     return lines
-
-
-# --- picture ---------------------------------------------------------------------------------
-
-def plot(bench_maps: Sequence[BenchMap], rows: Sequence[Dict[str, Any]],
-         res: Dict[str, Any], folder: Path) -> List[str]:
-    """Draw a few maps with their paths and the CDF of the length ratios (one picture)."""
-    plt = pyplot()
-    chosen = [m for m in bench_maps if m.spec.name in PICTURE_MAPS] or list(bench_maps[:5])
-    fig, axes = plt.subplots(2, 3, figsize=(17, 11))
-    by_map: Dict[str, List[Dict[str, Any]]] = {}
-    for r in rows:
-        by_map.setdefault(r['map'], []).append(r)
-    for ax, bench_map in zip(axes.flat, chosen[:5]):
-        width, height = bench_map.size_m
-        ax.imshow(bench_map.occupancy.occupied, origin='lower', cmap='Greys',
-                  extent=(0.0, width, 0.0, height), interpolation='nearest', vmin=0, vmax=1.4)
-        mine = by_map.get(bench_map.spec.name, [])
-        shown = ([r for r in mine if r['kind'] == 'far'][:2]
-                 + [r for r in mine if r['kind'] == 'closed'][:2]
-                 + [r for r in mine if r['kind'] == 'random'])[:5]
-        for k, r in enumerate(shown):
-            colour = f'C{k}'
-            if len(r['path_reference']):
-                ax.plot(*np.asarray(r['path_reference']).T, color='0.3', lw=1.0, ls='--')
-            if r['status'] == 'SUCCESS':
-                ax.plot(*np.asarray(r['raw_path']).T, color=colour, lw=0.7, alpha=0.6)
-                ax.plot(*np.asarray(r['path_optimized']).T, color=colour, lw=1.8)
-            ax.plot(*r['start'], 'o', color=colour, ms=5)
-            ax.plot(*r['goal'], '*' if r['reachable'] else 'X', color=colour, ms=9)
-        ax.set_title(f'{bench_map.spec.name} ({bench_map.occupancy.shape[1]} x '
-                     f'{bench_map.occupancy.shape[0]} cells)', fontsize=9)
-        ax.set_aspect('equal')
-    ax = axes.flat[5]
-    for key, label in (('short', 'shortened / reference'), ('raw', 'raw / reference')):
-        ratios = res[f'{key}_ratios']
-        if ratios:
-            ax.step(ratios, np.arange(1, len(ratios) + 1) / len(ratios), where='post',
-                    label=f'{label} (median {fmt(res[f"{key}_median"])})')
-    ax.axvline(1.10, color='k', ls=':', lw=1.0, label='target median 1.10')
-    ax.set_xlabel('length / grid reference')
-    ax.set_ylabel('share of solved reachable pairs')
-    ax.set_title('CDF of the length ratios', fontsize=9)
-    ax.grid(True, color='#dddddd')
-    ax.legend(fontsize=8, loc='lower right')
-    fig.suptitle('issue 10: plans on maps (thin: raw, thick: shortened, dashed: grid '
-                 'reference; X: unreachable goal)', fontsize=11)
-    written: List[str] = []
-    save(fig, folder, 'maps_paths.png', written)
-    return written
 
 
 # --- the run ---------------------------------------------------------------------------------

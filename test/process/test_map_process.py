@@ -5,7 +5,7 @@ As in ``test_node_process.py``: the planner runs as a child process in a ROS dom
 own, and a probe in the test process (the project's client) publishes the map, latched as
 map_server does (:meth:`apf_dwa_planner.ros.client.PlannerClient.set_map`), before or after
 the child starts. Paths are checked against the occupied cells as squares
-(:func:`ros_harness.assert_path_clear_of_map`); the warning lines are read from the child's
+(:func:`map_harness.assert_path_clear_of_map`); the warning lines are read from the child's
 output. Two children only: each start costs seconds.
 """
 
@@ -13,19 +13,19 @@ import re
 
 from apf_dwa_planner.ros.conversions import stamp_text
 from apf_dwa_planner.tools import maps
+from map_harness import assert_path_clear_of_map
+from map_harness import bad_map_msg
+from map_harness import BAD_MAPS
+from map_harness import log_lines
+from process_harness import ANSWER_TIMEOUT
+from process_harness import other_domain
+from process_harness import PlannerProcess
+from process_harness import probe_in
+from process_harness import run_client
+from process_harness import watch
 import pytest
-from ros_harness import ANSWER_TIMEOUT
-from ros_harness import assert_path_clear_of_map
-from ros_harness import bad_map_msg
-from ros_harness import BAD_MAPS
-from ros_harness import log_lines
-from ros_harness import other_domain
 from ros_harness import PARAMS_FILE
-from ros_harness import PlannerProcess
-from ros_harness import probe_in
 from ros_harness import REPO
-from ros_harness import run_client
-from ros_harness import watch
 
 ROOM = maps.room_with_door()
 START = ('-p', f'start:=[{ROOM.start[0]}, {ROOM.start[1]}]')

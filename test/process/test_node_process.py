@@ -14,23 +14,23 @@ interpreter, or ``python -m apf_dwa_planner.ros.node`` from a source checkout); 
 layout is checked by ``test_layout.py``. The child process and the probe are the project's
 client, :class:`apf_dwa_planner.ros.client.PlannerProcess` and
 :class:`~apf_dwa_planner.ros.client.PlannerClient`. Bad start-up values are the table
-:data:`ros_harness.START_UP_REJECTIONS`, run in ``test_robustness_process.py``.
+:data:`ros_tables.START_UP_REJECTIONS`, run in ``test_robustness_process.py``.
 """
 
 import signal
 
 import numpy as np
+from process_harness import ANSWER_TIMEOUT
+from process_harness import cpu_seconds
+from process_harness import other_domain
+from process_harness import PlannerProcess
+from process_harness import probe_in
+from process_harness import run_client
+from process_harness import STARTUP_TIMEOUT
+from process_harness import watch
 import pytest
-from ros_harness import ANSWER_TIMEOUT
-from ros_harness import cpu_seconds
-from ros_harness import other_domain
 from ros_harness import PARAMS_FILE
-from ros_harness import PlannerProcess
-from ros_harness import probe_in
 from ros_harness import REPO
-from ros_harness import run_client
-from ros_harness import STARTUP_TIMEOUT
-from ros_harness import watch
 
 
 # A random ROS domain for this module's children (not the session's), and a probe in it.

@@ -3,13 +3,13 @@
 import ast
 import re
 
-from ros_harness import ANSWER_TIMEOUT
-from ros_harness import other_domain
+from process_harness import ANSWER_TIMEOUT
+from process_harness import other_domain
+from process_harness import PlannerProcess
+from process_harness import run_client
+from process_harness import STARTUP_TIMEOUT
 from ros_harness import PARAMS_FILE
-from ros_harness import PlannerProcess
 from ros_harness import REPO
-from ros_harness import run_client
-from ros_harness import STARTUP_TIMEOUT
 
 README = (REPO / 'README.md').read_text(encoding='utf-8')
 

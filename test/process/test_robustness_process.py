@@ -5,7 +5,7 @@ Load, memory, bad start-up values, malformed parameter requests and SIGINT in th
 of a long plan. The planner runs as a child process (as in ``test_node_process.py``) in a
 random ROS domain; the project's client talks to it
 (:class:`apf_dwa_planner.ros.client.PlannerClient`). Waits are bounded. The rejected
-parameter sets and start-up values are the tables of ``ros_harness``.
+parameter sets and start-up values are the tables of ``ros_tables``.
 The memory figure is the child's resident set size (``VmRSS`` in ``/proc/<pid>/status``); the
 burst latency is printed, not asserted.
 """
@@ -17,23 +17,23 @@ import time
 from apf_dwa_planner.ros.conversions import stamp_key
 from apf_dwa_planner.ros.status import status_values
 import numpy as np
+from process_harness import ANSWER_TIMEOUT
+from process_harness import assert_one_error_line
+from process_harness import cpu_seconds
+from process_harness import error_lines
+from process_harness import other_domain
+from process_harness import PlannerProcess
+from process_harness import probe_in
+from process_harness import STARTUP_TIMEOUT
+from process_harness import watch
 import pytest
 from rcl_interfaces.msg import ParameterValue
-from ros_harness import ANSWER_TIMEOUT
-from ros_harness import assert_one_error_line
 from ros_harness import assert_valid_path
-from ros_harness import cpu_seconds
-from ros_harness import error_lines
-from ros_harness import other_domain
-from ros_harness import PARAMETER_REJECTIONS
-from ros_harness import parameter_value
 from ros_harness import PARAMS_FILE
-from ros_harness import PlannerProcess
-from ros_harness import probe_in
-from ros_harness import start_up_args
-from ros_harness import START_UP_REJECTIONS
-from ros_harness import STARTUP_TIMEOUT
-from ros_harness import watch
+from ros_tables import PARAMETER_REJECTIONS
+from ros_tables import parameter_value
+from ros_tables import start_up_args
+from ros_tables import START_UP_REJECTIONS
 
 MEMORY_GROWTH_LIMIT = 10 * 1024  # kB over 2,000 goals after the warm-up
 
@@ -198,7 +198,7 @@ def test_parameter_service_of_the_process(tmp_path, domain, probe):
 @pytest.fixture(scope='module')
 def bad_start_runs(tmp_path_factory, domain):
     """
-    Start the planner once per case of :data:`ros_harness.START_UP_REJECTIONS`, a few at a time.
+    Start the planner once per case of :data:`ros_tables.START_UP_REJECTIONS`, a few at a time.
 
     Returns a dict case -> (exit code, output).
     """

@@ -3,12 +3,12 @@ In-process tests of planning on a map: ``nav_msgs/OccupancyGrid`` on ``map`` (is
 
 The maps are drawn in code (:mod:`apf_dwa_planner.tools.maps`); every path is checked against
 the occupied cells as squares, exactly and independently of the planner's model
-(:func:`ros_harness.assert_path_clear_of_map`). Each test has an isolated context and a fresh
+(:func:`map_harness.assert_path_clear_of_map`). Each test has an isolated context and a fresh
 namespace, one executor spun in the test thread, bounded waits
 (:class:`ros_harness.NodeHarness`). Log lines are read as the node writes them (pytest's
-``capfd``, :class:`ros_harness.LogCapture`). The refused maps are the one table
-:data:`ros_harness.BAD_MAPS`; the refused parameter values are rows of
-:data:`ros_harness.PARAMETER_REJECTIONS` too.
+``capfd``, :class:`map_harness.LogCapture`). The refused maps are the one table
+:data:`map_harness.BAD_MAPS`; the refused parameter values are rows of
+:data:`ros_tables.PARAMETER_REJECTIONS` too.
 """
 
 import array
@@ -23,24 +23,24 @@ from apf_dwa_planner.ros.conversions import stamp_text
 from apf_dwa_planner.ros.status import status_values
 from apf_dwa_planner.tools import maps
 from diagnostic_msgs.msg import DiagnosticStatus
+from map_harness import assert_path_clear_of_map
+from map_harness import bad_map_msg
+from map_harness import BAD_MAP_SCENE
+from map_harness import BAD_MAPS
+from map_harness import LogCapture
+from map_harness import map_clearance
+from map_harness import scene_map_msg
 from nav_msgs.msg import OccupancyGrid
 import numpy as np
 import pytest
 from rclpy.qos import DurabilityPolicy
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
-from ros_harness import assert_path_clear_of_map
-from ros_harness import bad_map_msg
-from ros_harness import BAD_MAP_SCENE
-from ros_harness import BAD_MAPS
 from ros_harness import circle_marker
 from ros_harness import harness_factory
-from ros_harness import LogCapture
-from ros_harness import map_clearance
 from ros_harness import MARGIN
 from ros_harness import NodeHarness
 from ros_harness import plan_request
-from ros_harness import scene_map_msg
 
 ROOM = maps.room_with_door()
 READY = re.compile(r'ready in (\d+) ms')

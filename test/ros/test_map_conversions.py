@@ -4,7 +4,7 @@ Unit tests of the map conversions (no DDS, no spinning): ``nav_msgs/OccupancyGri
 :func:`apf_dwa_planner.ros.map_conversions.map_values` checks a message and reads its cells,
 :meth:`~apf_dwa_planner.ros.map_conversions.MapValues.occupancy` makes the core's map, and
 :func:`~apf_dwa_planner.ros.map_conversions.map_msg` (the client's) builds a message. The refused
-messages are the table :data:`ros_harness.BAD_MAPS`, which the node tests send over ROS.
+messages are the table :data:`map_harness.BAD_MAPS`, which the node tests send over ROS.
 """
 
 import array
@@ -20,12 +20,12 @@ from apf_dwa_planner.ros.map_conversions import map_values
 from apf_dwa_planner.ros.map_conversions import planar_yaw
 from apf_dwa_planner.tools import maps
 from geometry_msgs.msg import Quaternion
+from map_harness import bad_map_msg
+from map_harness import BAD_MAPS
+from map_harness import scene_map_msg
 from nav_msgs.msg import OccupancyGrid
 import numpy as np
 import pytest
-from ros_harness import bad_map_msg
-from ros_harness import BAD_MAPS
-from ros_harness import scene_map_msg
 
 
 def test_values_keep_the_grid_layout_and_the_placement():

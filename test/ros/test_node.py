@@ -6,8 +6,8 @@ a fresh namespace, on one :class:`SingleThreadedExecutor` spun in the test threa
 condition holds or a deadline passes (:class:`ros_harness.NodeHarness`, on the project's
 client :class:`apf_dwa_planner.ros.client.PlannerClient`). An exception raised in any callback
 leaves ``spin_once`` and fails the test (see ``test_callback_exceptions_fail_the_test``).
-Parameter rejections are enumerated once, in :data:`ros_harness.PARAMETER_REJECTIONS`
-(``test_robustness.py`` and ``test_parameters.py`` run them).
+Parameter rejections are enumerated once, in :data:`ros_tables.PARAMETER_REJECTIONS`
+(``test_robustness_parameters.py`` and ``test_parameters.py`` run them).
 """
 
 import math

@@ -3,8 +3,8 @@ The parameter schema and its owner on the node: declarations, widening, validati
 
 Declared descriptors == schema, :class:`PlannerConfig` defaults == schema defaults, every
 descriptor valid under ROS's own range check; every row of the one rejection table
-:data:`ros_harness.PARAMETER_REJECTIONS` refused with its reason and nothing changed; every
-case of :data:`ros_harness.START_UP_REJECTIONS` refused at start-up, in process (the same
+:data:`ros_tables.PARAMETER_REJECTIONS` refused with its reason and nothing changed; every
+case of :data:`ros_tables.START_UP_REJECTIONS` refused at start-up, in process (the same
 cases run through the executable in ``test/process/test_robustness_process.py``).
 """
 
@@ -34,11 +34,11 @@ import rclpy
 from rclpy.context import Context
 from rclpy.exceptions import ParameterNotDeclaredException
 from rclpy.parameter import Parameter
-from ros_harness import PARAMETER_REJECTIONS
-from ros_harness import parameter_value
-from ros_harness import rejection_id
-from ros_harness import start_up_args
-from ros_harness import START_UP_REJECTIONS
+from ros_tables import PARAMETER_REJECTIONS
+from ros_tables import parameter_value
+from ros_tables import rejection_id
+from ros_tables import start_up_args
+from ros_tables import START_UP_REJECTIONS
 import yaml
 
 REPO = Path(__file__).resolve().parents[2]

@@ -18,8 +18,8 @@ from apf_dwa_planner.tools.grid_reference import square_clearance
 import pytest
 
 BENCH_DIR = Path(__file__).resolve().parents[2] / 'bench'
-OWN_MODULES = ('maps', 'map_set', 'targets', 'common', 'metrics', 'scene_set', 'shortening',
-               'unsolvable')
+OWN_MODULES = ('maps', 'map_prep', 'map_plot', 'map_set', 'targets', 'common', 'metrics',
+               'scene_set', 'shortening', 'unsolvable')
 
 TARGET_LABELS = (
     'reachable pairs solved',

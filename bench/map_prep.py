@@ -1,0 +1,175 @@
+"""
+A new map ready to plan (issue 10): conversion and preparation times, memory, in subprocesses.
+
+The node-like conversion (``np.asarray`` of the message's int8 buffer, an ``array.array('b')``
+as rclpy hands it, then :meth:`~apf_dwa_planner.core.grid.OccupancyMap.from_values`) plus the
+:class:`~apf_dwa_planner.core.grid.PreparedMap`, timed and measured in fresh Python processes
+by :func:`measure_ready`: each runs :data:`ENTRY` (``bench/maps.py``) in its hidden
+``--prep-worker`` mode, which calls :func:`prep_worker`. :func:`big_values` tiles the large
+map.
+
+Memory is the growth of the peak resident set of a fresh subprocess across the conversion
+and the preparation, the baseline taken with the interpreter, numpy, the planner and the
+message buffer loaded: what the operating system really gave the process (numpy's buffers,
+the allocator's slack, temporaries at their peak), at no cost to the timing. The peak is the
+one ``resource.getrusage`` reports as ``ru_maxrss``, but read per process as ``VmHWM`` of
+``/proc/self/status`` after resetting it (``/proc/self/clear_refs``) just before the
+conversion: on Linux ``ru_maxrss`` carries the parent's peak across fork and exec (a child of
+a 300 MB process starts at 300 MB), which would hide any growth below the parent's size.
+Without ``/proc`` it falls back to ``ru_maxrss``. ``tracemalloc``'s peak of one more, untimed
+preparation is printed beside it as a check (it sees numpy's allocations only, whether
+touched or not, and slows allocation-heavy code).
+"""
+
+from __future__ import annotations
+
+import array
+import gc
+import json
+from pathlib import Path
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+import tracemalloc
+from typing import Any, Dict, List, Tuple
+
+from apf_dwa_planner.core.grid import OccupancyMap
+from apf_dwa_planner.core.grid import PreparedMap
+from apf_dwa_planner.tools import maps as map_tools
+import numpy as np
+
+SMALL_SIZE = (1000, 1700)
+"""Columns x rows of the issue's first ready-to-plan map (the warehouse 30 x 51 m, 0.03 m)."""
+
+BIG_SIZE = (4000, 4000)
+"""Columns x rows of the issue's large map (tiled 50 x 40 m offices at 0.05 m)."""
+
+ENTRY = Path(__file__).resolve().with_name('maps.py')
+"""The script each worker process runs (``maps.py --prep-worker``: :func:`prep_worker`)."""
+
+
+def big_values(size: Tuple[int, int] = BIG_SIZE) -> Tuple[np.ndarray, float]:
+    """Tile 50 x 40 m offices at 0.05 m into a ``cols`` x ``rows`` map: (values, resolution)."""
+    cols, rows = size
+    tile = map_tools.office(4, 50.0, 40.0, 0.05).values
+    reps = (-(-rows // tile.shape[0]), -(-cols // tile.shape[1]))
+    return np.ascontiguousarray(np.tile(tile, reps)[:rows, :cols]), 0.05
+
+
+def _ready_once(data: array.array, rows: int, cols: int, resolution: float
+                ) -> Tuple[float, float, Any]:
+    """Convert the buffer as the node does and prepare the map: (convert s, prepare s, map)."""
+    t0 = time.perf_counter()
+    grid = OccupancyMap.from_values(np.asarray(data, dtype=np.int8).reshape(rows, cols),
+                                    resolution, (0.0, 0.0, 0.0))
+    t1 = time.perf_counter()
+    prepared = PreparedMap(grid)
+    return t1 - t0, time.perf_counter() - t1, prepared
+
+
+def _resident(reset: bool = False) -> Tuple[float, float, str]:
+    """
+    Return this process's resident set now and at its peak (MiB), and where they come from.
+
+    With ``reset`` the peak is first set back to the current size (Linux's ``clear_refs``).
+    ``VmRSS`` and ``VmHWM`` of ``/proc/self/status`` where there is one, else ``ru_maxrss``
+    for both (see the module docstring).
+    """
+    try:
+        if reset:
+            with open('/proc/self/clear_refs', 'w') as refs:
+                refs.write('5')
+        with open('/proc/self/status') as status:
+            fields = dict(line.split(':', 1) for line in status if ':' in line)
+        now, peak = (float(fields[k].split()[0]) / 1024.0 for k in ('VmRSS', 'VmHWM'))
+        return now, peak, 'VmHWM'
+    except (OSError, KeyError, ValueError):
+        scale = 1024.0 * 1024.0 if sys.platform == 'darwin' else 1024.0
+        peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / scale
+        return peak, peak, 'ru_maxrss'
+
+
+def prep_worker(path: str, resolution: float, repeats: int) -> Dict[str, Any]:
+    """
+    Time the conversion and the preparation and measure the peak memory (the subprocess).
+
+    Returns
+    -------
+    dict
+        ``convert_s`` and ``prepare_s`` (one per run), ``baseline_mb``, ``peak_mb`` and
+        ``growth_mb`` (the resident set before and its peak after the first run, MiB; see
+        :func:`_resident`), ``memory_source``, ``kept_mb`` (the arrays
+        the prepared map keeps) and ``tracemalloc_mb`` (peak of one more, untimed run).
+
+    """
+    values = np.load(path)
+    rows, cols = values.shape
+    data = array.array('b', values.tobytes())        # msg.data as rclpy delivers it
+    del values
+    gc.collect()
+    baseline, _, source = _resident(reset=True)
+    out: Dict[str, Any] = {'convert_s': [], 'prepare_s': [], 'cells': rows * cols,
+                           'memory_source': source}
+    for k in range(max(1, repeats)):
+        convert, prepare, prepared = _ready_once(data, rows, cols, resolution)
+        out['convert_s'].append(convert)
+        out['prepare_s'].append(prepare)
+        if k == 0:
+            peak = _resident()[1]
+            kept = sum(a.nbytes for a in (prepared.grid.occupied, prepared.occupied,
+                                          prepared.boundary, prepared.distance,
+                                          prepared.nearest_row, prepared.nearest_col))
+        del prepared
+        gc.collect()
+    tracemalloc.start()
+    _ready_once(data, rows, cols, resolution)
+    traced = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    out.update(baseline_mb=baseline, peak_mb=peak, growth_mb=peak - baseline,
+               kept_mb=kept / 2 ** 20, tracemalloc_mb=traced / 2 ** 20)
+    return out
+
+
+def measure_ready(values: np.ndarray, resolution: float, processes: int, repeats: int
+                  ) -> Dict[str, Any]:
+    """
+    Run :func:`prep_worker` on ``values`` in ``processes`` fresh Python processes.
+
+    The first run of each process is a *cold* one, as for the first map a node receives
+    (the memory comes fresh from the operating system); the verdict is on their median. The
+    later runs of a process reuse freed memory (*warm*, as for a map replacing another).
+
+    Returns
+    -------
+    dict
+        The first worker's figures (memory: the largest growth of all), ``cold_s`` and
+        ``warm_s`` (ready = conversion + preparation, in s), ``ready_median_s`` (median of
+        ``cold_s``), ``convert_median_s``, ``size`` (cols, rows).
+
+    """
+    runs: List[Dict[str, Any]] = []
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / 'map.npy'
+        np.save(path, values)
+        for _ in range(max(1, processes)):
+            proc = subprocess.run([sys.executable, str(ENTRY),
+                                   '--prep-worker', str(path), '--resolution',
+                                   repr(resolution), '--repeats', str(repeats)],
+                                  capture_output=True, text=True)
+            if proc.returncode != 0:
+                raise RuntimeError(f'the preparation worker failed: '
+                                   f'{proc.stderr.strip()[-400:]}')
+            runs.append(json.loads(proc.stdout.strip().splitlines()[-1]))
+    res = dict(runs[0])
+    ready = [[c + p for c, p in zip(r['convert_s'], r['prepare_s'])] for r in runs]
+    rows, cols = values.shape
+    res.update(size=(cols, rows), processes=len(runs), cold_s=[r[0] for r in ready],
+               warm_s=[t for r in ready for t in r[1:]],
+               growth_mb=max(r['growth_mb'] for r in runs),
+               convert_s=[c for r in runs for c in r['convert_s']],
+               prepare_s=[p for r in runs for p in r['prepare_s']])
+    res.update(ready_median_s=float(np.median(res['cold_s'])),
+               convert_median_s=float(np.median(res['convert_s'])))
+    return res
