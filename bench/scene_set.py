@@ -54,9 +54,12 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 from apf_dwa_planner.core import plan
 from apf_dwa_planner.core import PlannerConfig
 from apf_dwa_planner.core import PlanResult
+from apf_dwa_planner.tools.cli import parse_assignments
+from apf_dwa_planner.tools.cli import UsageError
 from apf_dwa_planner.tools.reference import ReferencePath
 from apf_dwa_planner.tools.reference import shortest_path
 from apf_dwa_planner.tools.scenes import BUILTIN_SCENES
+from apf_dwa_planner.tools.scenes import ParameterValue
 from apf_dwa_planner.tools.scenes import random_scene
 from apf_dwa_planner.tools.scenes import Scene
 from apf_dwa_planner.tools.scenes import u_trap_scene
@@ -400,10 +403,51 @@ def run_main(doc: str, run: Callable[..., object], argv: Optional[Sequence[str]]
     """
     parser = argparse.ArgumentParser(description=doc.strip().splitlines()[0])
     add_common_arguments(parser)
+    parser.add_argument('--set', dest='assignments', action='append', default=[],
+                        metavar='NAME=VALUE',
+                        help='set a planner parameter on every scene, e.g. --set '
+                        'escape=navigation (repeatable; not safety_margin or world_bounds, '
+                        'which the references depend on)')
     args = parser.parse_args(argv)
-    scenes = build(n_random=random_count(args), seed=args.seed)
+    try:
+        changes = parse_assignments(args.assignments)
+    except UsageError as error:
+        parser.error(str(error))
+    fixed = sorted(set(changes) & set(FIXED_BY_THE_SET))
+    if fixed:
+        parser.error(f'--set {fixed[0]}: the scene set and its optima are built for it')
+    scenes = with_parameters(build(n_random=random_count(args), seed=args.seed), changes)
+    if changes:
+        print('planner parameters set on every scene: '
+              + ', '.join(f'{k}={v}' for k, v in changes.items()), flush=True)
     run(scenes, quick=args.quick, out=args.out, seed=args.seed)
     return 0
+
+
+FIXED_BY_THE_SET = ('safety_margin', 'world_bounds')
+"""Parameters that ``--set`` may not change: the references were solved with them."""
+
+
+def with_parameters(scenes: Sequence[BenchScene], changes: Dict[str, ParameterValue]
+                    ) -> List[BenchScene]:
+    """
+    Return the scenes with planner parameters set on each (``--set NAME=VALUE``).
+
+    Parameters
+    ----------
+    scenes : sequence of BenchScene
+        The scene set.
+    changes : dict of str to value
+        :class:`~apf_dwa_planner.core.PlannerConfig` fields, applied over each scene's own
+        parameters; :data:`FIXED_BY_THE_SET` must not be among them.
+
+    Returns
+    -------
+    list of BenchScene
+
+    """
+    return [dataclasses.replace(bs, scene=dataclasses.replace(
+        bs.scene, parameters={**bs.scene.parameters, **changes})) for bs in scenes]
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

@@ -22,6 +22,10 @@ without world bounds, the U-trap family, the unsolvable scenes):
   and whether repeated plans of one scene agree.
 
 Times come from this run only; compare ratios, never absolute times across runs.
+
+``python bench/targets.py --set escape=navigation`` (any planner parameter but
+``safety_margin`` and ``world_bounds``, repeatable) measures the same targets with the
+parameter set on every scene.
 """
 
 from __future__ import annotations

@@ -47,8 +47,10 @@ reported), and every verdict of no path is checked on a grid:
   direction, it has been followed all round. If no point of it was closer to the goal than H
   with a free step towards the goal, the goal is unreachable (the goal, or the start, is
   enclosed).
-* *World border.* When ``world_bounds`` cut the boundary, the robot turns back and follows
-  the boundary the other way; meeting the border a second time without such a point means a
+* *World border.* When ``world_bounds`` cut the boundary, the way from H to the border is a
+  dead end: it is taken off the path, and the robot follows the boundary from H the other
+  way (a planner need not drive back what it has only explored); meeting the border a
+  second time without such a point means a
   wall from border to border.
 * *Check.* Either verdict is confirmed on the grid of :mod:`~apf_dwa_planner.core.fallback`
   (``NO_VALID_PATH`` at once); where the grid finds a way after all, the robot walks the
@@ -217,7 +219,7 @@ class BoundaryWalk(Walk):
                               f'{self.margin:g} m or leaves the world; {self.closest()}',
                               verdict=True)
             if cut and armed and heading is not None:
-                # The world border cuts the boundary: turn back along it.
+                # The world border cuts the boundary: back to H, and round the other way.
                 armed = False
                 borders += 1
                 if borders >= 2:
@@ -229,7 +231,8 @@ class BoundaryWalk(Walk):
                             f'and the goal; {self.closest()}', verdict=True)
                     self.bug = True
                     borders = 0
-                turn, heading = -turn, -heading
+                del self.path[hit + 1:]         # the way to the border is a dead end
+                turn, heading, try_at = -turn, None, reference
                 visited.clear()
                 continue
             armed = armed or not cut

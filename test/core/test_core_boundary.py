@@ -225,10 +225,12 @@ def test_unreachable_goal_is_reported_at_once(case, bounded):
 
 def test_reversal_at_the_world_border(monkeypatch):
     """
-    Where the world border cuts the boundary, the robot turns back and rounds the other way.
+    Where the world border cuts the boundary, the walk rounds the other way from H.
 
     A wall hangs from the bottom border between start and goal; the turning side is forced
-    towards the border, so the robot must meet it, turn back, and pass over the top.
+    towards the border, so the robot must meet it, turn back, and pass over the top. The
+    way down to the border is a dead end and is not on the raw path: from H the path only
+    climbs to the top of the wall.
     """
     obstacles = np.array([(5.0, y, 0.5) for y in np.arange(0.0, 5.7, 0.8)])   # up to 5.6
     start, goal = (2.0, 2.0), (8.0, 2.0)
@@ -244,10 +246,32 @@ def test_reversal_at_the_world_border(monkeypatch):
     raw = result.raw_path
     escape = result.escapes[0]
     assert escape.side == 'right' and not escape.fallback
-    lowest = raw[escape.hit_index:escape.end_index + 1, 1].min()
-    highest = raw[:, 1].max()
-    assert lowest < 0.5 and highest > 5.6 + 0.5            # met the border, went over the top
-    assert raw[:, 1].min() >= 0.0
+    hit = raw[escape.hit_index]
+    rounding = raw[escape.hit_index:escape.end_index + 1]
+    assert raw[:, 1].max() > 5.6 + 0.5                     # went over the top
+    assert rounding[:, 1].min() >= hit[1] - config.step_size   # never down to the border
+    top = escape.hit_index + int(np.argmax(rounding[:, 1]))
+    climb = np.diff(raw[escape.hit_index:top + 1, 1])
+    assert (climb > -1e-9).all()                           # H to the top: straight up
+
+
+def test_the_way_to_the_border_is_explored(monkeypatch):
+    """The dead end to the border is followed (and dropped): the walk does meet the border."""
+    obstacles = np.array([(5.0, y, 0.5) for y in np.arange(0.0, 5.7, 0.8)])
+    lowest = []
+    original = boundary.BoundaryWalk._follow_step
+
+    def spy(self, q, *args, **kwargs):
+        lowest.append(q.imag)
+        return original(self, q, *args, **kwargs)
+
+    monkeypatch.setattr(boundary.BoundaryWalk, '_turning_side',
+                        lambda self, q, obstacle_arcs, wall_arcs: -1)
+    monkeypatch.setattr(boundary.BoundaryWalk, '_way_round', lambda self, h, turn, reference: True)
+    monkeypatch.setattr(boundary.BoundaryWalk, '_follow_step', spy)
+    result = plan((2.0, 2.0), (8.0, 2.0), obstacles, PlannerConfig(world_bounds=WORLD))
+    assert result.success, result.message
+    assert min(lowest) < 0.5 < result.raw_path[:, 1].min()
 
 
 def test_grid_fallback_takes_over_from_a_false_verdict(monkeypatch):

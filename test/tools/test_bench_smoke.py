@@ -14,6 +14,7 @@ from pathlib import Path
 import subprocess
 import sys
 
+from apf_dwa_planner.core import plan
 import numpy as np
 import pytest
 
@@ -281,6 +282,32 @@ def test_module_command_lines(bench, tmp_path, capsys):
     out = capsys.readouterr().out
     assert 'random_r0.2-1.0' in out and 'Hu et al. 2019' in out and 'optimum' in out
     assert 'targets of issue 8' in out and 'u_trap' in out
+
+
+def test_set_puts_a_parameter_on_every_scene(bench, tiny_scenes, tmp_path, capsys):
+    """``--set`` reaches every plan; parameters the optima depend on are refused."""
+    scene_set = bench('scene_set')
+    changed = scene_set.with_parameters(tiny_scenes, {'escape': 'navigation'})
+    assert [s.name for s in changed] == [s.name for s in tiny_scenes]
+    assert {s.config().escape for s in changed} == {'navigation'}
+    assert {s.config().escape for s in tiny_scenes} == {'auto'}
+    routes = {e.route for s in changed if s.solvable
+              for e in plan_scene(s).escapes}
+    assert routes == {'navigation'}
+    assert bench('targets').main(['--scenes', '1', '--out', str(tmp_path),
+                                  '--set', 'escape=navigation']) == 0
+    assert 'parameters set on every scene: escape=navigation' in capsys.readouterr().out
+    for bad in ('safety_margin=0.3', 'escape=sideways', 'no_such=1'):
+        with pytest.raises(SystemExit) as stop:
+            bench('targets').main(['--scenes', '1', '--set', bad])
+        assert stop.value.code == 2
+        assert bad.split('=')[0] in capsys.readouterr().err
+
+
+def plan_scene(bench_scene):
+    """Plan one bench scene with its configuration."""
+    s = bench_scene.scene
+    return plan(s.start, s.goal, s.obstacles, bench_scene.config())
 
 
 def test_run_all_writes_the_summary(bench, tmp_path, capsys):
