@@ -13,9 +13,13 @@ The escape, step by step
    G = alpha * heading + beta * dist (eqs. 3-6) is evaluated on the escape circle and the
    robot turns to the side of the goal line on which the best candidate lies; a candidate
    counts when its direction stays clear of the obstacles over ``dist_max``, the score's
-   own horizon. The score's side is kept unless following it in thought for
-   :data:`SIDE_LOOK_AHEAD` steps shows no point with the goal in sight (over ``dist_max``)
-   while the other side does.
+   own horizon. Both sides are then followed in thought for up to :data:`SIDE_LOOK_AHEAD`
+   steps, to the first point closer to the goal than H with the goal in sight (over
+   ``dist_max``); a side's way round is the length followed to there plus the straight
+   distance on to the goal. The score's side is kept unless the other way round is shorter
+   than :data:`SIDE_RATIO` of it (or the score's side shows no such point and the other
+   does): the score, which sees only ``dist_max`` ahead, decides between ways of about the
+   same length.
 3. *Follow.* The robot then follows the boundary of the obstacles inflated by
    ``safety_margin``, with the obstacle on the side it turned away from: every step goes to
    the first free candidate of the circle when the circle is scanned from the wall towards
@@ -88,8 +92,11 @@ BRIDGE_STEPS = 6
 BRIDGE_TURN = math.radians(60.0)
 """Largest extra turn away from the wall that the look-ahead of the follower may add."""
 
-SIDE_LOOK_AHEAD = 80
-"""Follow steps of the turning side's look-ahead (8 m with Table I's step)."""
+SIDE_LOOK_AHEAD = 120
+"""Follow steps of the look-ahead on each side at the hit point (12 m with Table I's step)."""
+
+SIDE_RATIO = 0.9
+"""The other side's way round overrules the score when shorter than this share of its side's."""
 
 BRIDGE_SLACK = 0.2
 """Extra clearance, in steps, that the follower's look-ahead keeps beyond the margin."""
@@ -178,8 +185,9 @@ class BoundaryWalk(Walk):
         h = self.path[hit]
         reference = abs(goal - h)
         turn = self._turning_side(h, *self.arcs(h))
-        if not self._way_round(h, turn, reference) and self._way_round(h, -turn, reference):
-            turn = -turn                        # the score's side shows no way round
+        scored, other = self._way_round(h, turn, reference), self._way_round(h, -turn, reference)
+        if other < SIDE_RATIO * scored:
+            turn = -turn                        # the other way round is clearly shorter
         if record['side'] == 0:
             record['side'] = turn
         heading: Optional[complex] = None       # direction of the last follow step
@@ -253,15 +261,16 @@ class BoundaryWalk(Walk):
             self.append(new)
             heading = motion
 
-    def _way_round(self, h: complex, turn: int, reference: float) -> bool:
+    def _way_round(self, h: complex, turn: int, reference: float) -> float:
         """
-        Whether following the boundary from ``h`` by ``turn`` soon shows the goal.
+        Estimate the length in m of the way round from ``h`` by ``turn`` (inf: none seen).
 
         The robot follows the boundary in thought, without committing, in strides of two
         steps (hugging, without the look-ahead of :meth:`_bridge`) over up to
         :data:`SIDE_LOOK_AHEAD` steps, stopping where the world border cuts it, and looks
         for a point closer to the goal than ``reference`` from which the straight line to
-        the goal is free over ``dist_max`` (or to the goal).
+        the goal is free over ``dist_max`` (or to the goal). The estimate is the length
+        followed to the first such point plus its straight distance to the goal.
         """
         q, heading = h, None
         goal, stride = self.goal, 2.0 * self.step
@@ -274,13 +283,13 @@ class BoundaryWalk(Walk):
                 to_goal = goal - q
                 length = min(abs(to_goal), self.config.dist_max)
                 if self.segment_clear(q, q + to_goal * (length / abs(to_goal))):
-                    return True
+                    return n * stride + abs(to_goal)
             k, cut = self._follow_step(q, heading, turn, obstacle_arcs, wall_arcs)
             if k is None or (cut and heading is not None):
-                return False
+                return math.inf
             new = q + stride * self.directions[k]
             heading, q = new - q, new
-        return False
+        return math.inf
 
     def _leave_point(self, q: complex, arcs: List[Arc], reference: float) -> bool:
         """Whether ``q`` is closer to the goal than ``reference`` with a free step to it."""

@@ -223,6 +223,55 @@ def test_unreachable_goal_is_reported_at_once(case, bounded):
     assert clearance(result.raw_path, obstacles).min() >= config.safety_margin - 1e-9
 
 
+def wall_across(low, high):
+    """Discs of 0.5 m on x = 5 from y = ``low`` to ``high``: across start (2, 4) to goal (8, 4)."""
+    return np.array([(5.0, y, 0.5) for y in np.arange(low, high + 0.01, 0.8)])
+
+
+def test_the_clearly_shorter_way_round_overrules_the_score(monkeypatch):
+    """
+    Step 2: the score sees only ``dist_max`` ahead; both ways round are followed in thought.
+
+    The wall reaches 2.4 m below the goal line and 4 m above it. The score alone turns up,
+    the long way (shown by making both ways round look alike); the look-ahead turns down.
+    """
+    obstacles = wall_across(1.6, 8.0)
+    config = PlannerConfig(world_bounds=())
+    result = plan((2.0, 4.0), (8.0, 4.0), obstacles, config)
+    assert result.success, result.message
+    assert [e.side for e in result.escapes] == ['right']
+    assert result.raw_path[:, 1].max() <= 4.0 + 1e-9          # never above the goal line
+    assert result.raw_path[:, 1].min() < 1.6 - 0.5            # round the lower end
+
+    monkeypatch.setattr(boundary.BoundaryWalk, '_way_round', lambda self, h, turn, reference: 1.0)
+    by_score = plan((2.0, 4.0), (8.0, 4.0), obstacles, config)
+    assert [e.side for e in by_score.escapes] == ['left']
+    assert by_score.raw_path[:, 1].max() > 8.0 + 0.5          # round the upper end
+    assert result.raw_length < 0.85 * by_score.raw_length
+
+
+@pytest.mark.parametrize('forced', [1, -1])
+def test_the_score_decides_between_ways_of_about_the_same_length(monkeypatch, forced):
+    """A wall symmetric about the goal line: the side the score gives is kept, either one."""
+    monkeypatch.setattr(boundary.BoundaryWalk, '_turning_side',
+                        lambda self, q, obstacle_arcs, wall_arcs: forced)
+    result = plan((2.0, 4.0), (8.0, 4.0), wall_across(0.8, 7.2), PlannerConfig(world_bounds=()))
+    assert result.success, result.message
+    assert [e.side for e in result.escapes] == ['left' if forced == 1 else 'right']
+    side = np.sign(result.raw_path[:, 1] - 4.0)
+    assert set(side[np.abs(result.raw_path[:, 1] - 4.0) > 1e-9]) == {forced}
+
+
+def test_a_side_without_a_way_round_in_sight_is_overruled(monkeypatch):
+    """The wall goes up 16 m, beyond the look-ahead: the score's upward turn is overruled."""
+    monkeypatch.setattr(boundary.BoundaryWalk, '_turning_side',
+                        lambda self, q, obstacle_arcs, wall_arcs: 1)
+    result = plan((2.0, 4.0), (8.0, 4.0), wall_across(1.6, 20.0), PlannerConfig(world_bounds=()))
+    assert result.success, result.message
+    assert [e.side for e in result.escapes] == ['right']
+    assert result.raw_path[:, 1].max() <= 4.0 + 1e-9
+
+
 def test_reversal_at_the_world_border(monkeypatch):
     """
     Where the world border cuts the boundary, the walk rounds the other way from H.
@@ -239,7 +288,7 @@ def test_reversal_at_the_world_border(monkeypatch):
         return -1                        # turn right: down along the wall, to the border
 
     monkeypatch.setattr(boundary.BoundaryWalk, '_turning_side', downwards)
-    monkeypatch.setattr(boundary.BoundaryWalk, '_way_round', lambda self, h, turn, reference: True)
+    monkeypatch.setattr(boundary.BoundaryWalk, '_way_round', lambda self, h, turn, reference: 1.0)
     config = PlannerConfig(world_bounds=WORLD)
     result = plan(start, goal, obstacles, config)
     assert result.success, result.message
@@ -267,7 +316,7 @@ def test_the_way_to_the_border_is_explored(monkeypatch):
 
     monkeypatch.setattr(boundary.BoundaryWalk, '_turning_side',
                         lambda self, q, obstacle_arcs, wall_arcs: -1)
-    monkeypatch.setattr(boundary.BoundaryWalk, '_way_round', lambda self, h, turn, reference: True)
+    monkeypatch.setattr(boundary.BoundaryWalk, '_way_round', lambda self, h, turn, reference: 1.0)
     monkeypatch.setattr(boundary.BoundaryWalk, '_follow_step', spy)
     result = plan((2.0, 2.0), (8.0, 2.0), obstacles, PlannerConfig(world_bounds=WORLD))
     assert result.success, result.message
