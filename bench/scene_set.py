@@ -405,9 +405,10 @@ def run_main(doc: str, run: Callable[..., object], argv: Optional[Sequence[str]]
     add_common_arguments(parser)
     parser.add_argument('--set', dest='assignments', action='append', default=[],
                         metavar='NAME=VALUE',
-                        help='set a planner parameter on every scene, e.g. --set '
+                        help='set a planner parameter on every scene of the set, e.g. --set '
                         'escape=navigation (repeatable; not safety_margin or world_bounds, '
-                        'which the references depend on)')
+                        'which the references depend on; the scaling scenes of speed.py '
+                        'keep Table I)')
     args = parser.parse_args(argv)
     try:
         changes = parse_assignments(args.assignments)
@@ -416,9 +417,13 @@ def run_main(doc: str, run: Callable[..., object], argv: Optional[Sequence[str]]
     fixed = sorted(set(changes) & set(FIXED_BY_THE_SET))
     if fixed:
         parser.error(f'--set {fixed[0]}: the scene set and its optima are built for it')
+    try:
+        dataclasses.replace(PlannerConfig(), **changes)
+    except ValueError as error:
+        parser.error(f'--set: {error}')
     scenes = with_parameters(build(n_random=random_count(args), seed=args.seed), changes)
     if changes:
-        print('planner parameters set on every scene: '
+        print('planner parameters set on every scene of the set: '
               + ', '.join(f'{k}={v}' for k, v in changes.items()), flush=True)
     run(scenes, quick=args.quick, out=args.out, seed=args.seed)
     return 0

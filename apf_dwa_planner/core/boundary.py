@@ -194,7 +194,6 @@ class BoundaryWalk(Walk):
         try_at = reference                      # leave tries only closer than this
         saw_leave_point = False
         borders = 0
-        armed = True                            # the border may turn the robot back
         visited: Dict[Tuple[int, int], List[Tuple[complex, complex]]] = {}
         cell = step
         field, margin = self.field, self.margin
@@ -226,9 +225,8 @@ class BoundaryWalk(Walk):
                               f'no path: every step from {xy(q)} breaks safety_margin = '
                               f'{self.margin:g} m or leaves the world; {self.closest()}',
                               verdict=True)
-            if cut and armed and heading is not None:
+            if cut and heading is not None:
                 # The world border cuts the boundary: back to H, and round the other way.
-                armed = False
                 borders += 1
                 if borders >= 2:
                     if not saw_leave_point:
@@ -239,11 +237,12 @@ class BoundaryWalk(Walk):
                             f'and the goal; {self.closest()}', verdict=True)
                     self.bug = True
                     borders = 0
-                del self.path[hit + 1:]         # the way to the border is a dead end
+                self.drop_after(hit)            # the way to the border is a dead end
                 turn, heading, try_at = -turn, None, reference
+                if hit == record['hit']:
+                    record['side'] = turn       # the side the raw path rounds
                 visited.clear()
                 continue
-            armed = armed or not cut
             new = q + step * self.directions[k]
             motion = new - q
             key = (math.floor(new.real / cell), math.floor(new.imag / cell))
@@ -275,7 +274,8 @@ class BoundaryWalk(Walk):
         q, heading = h, None
         goal, stride = self.goal, 2.0 * self.step
         field, margin, bounds = self.field, self.margin, self.bounds
-        for n in range(SIDE_LOOK_AHEAD // 2):
+        strides = SIDE_LOOK_AHEAD // 2
+        for n in range(strides + 1):
             field.update(q, stride)
             obstacle_arcs = field.blocked_arcs(q, stride, margin)
             wall_arcs = border_arcs(q, stride, bounds)
@@ -284,6 +284,8 @@ class BoundaryWalk(Walk):
                 length = min(abs(to_goal), self.config.dist_max)
                 if self.segment_clear(q, q + to_goal * (length / abs(to_goal))):
                     return n * stride + abs(to_goal)
+            if n == strides:
+                break
             k, cut = self._follow_step(q, heading, turn, obstacle_arcs, wall_arcs)
             if k is None or (cut and heading is not None):
                 return math.inf

@@ -132,6 +132,11 @@ class Walk:
         if d < self.best:
             self.best = d
 
+    def drop_after(self, index: int) -> None:
+        """Take the points after ``index`` off the raw path (a dead end only explored)."""
+        del self.path[index + 1:]
+        self.best = min(abs(self.goal - p) for p in self.path)
+
     def _out_of_steps(self) -> None:
         raise Failure(PlanStatus.NO_VALID_PATH,
                       f'no path to the goal within max_iterations = '

@@ -272,6 +272,54 @@ def test_a_side_without_a_way_round_in_sight_is_overruled(monkeypatch):
     assert result.raw_path[:, 1].max() <= 4.0 + 1e-9
 
 
+def test_the_way_round_is_estimated_by_its_length(monkeypatch):
+    """
+    ``_way_round``: the length followed to a leave point plus the straight rest to the goal.
+
+    Round one disc both ways are alike, and each estimate lies between the straight distance
+    from H to the goal and that plus half the inflated circle.
+    """
+    seen = []
+    original = boundary.BoundaryWalk._way_round
+
+    def spy(self, h, turn, reference):
+        value = original(self, h, turn, reference)
+        seen.append((h, turn, value))
+        return value
+
+    monkeypatch.setattr(boundary.BoundaryWalk, '_way_round', spy)
+    config = PlannerConfig(world_bounds=())
+    goal = 8.0 + 4.0j
+    result = plan((2.0, 4.0), (8.0, 4.0), np.array([(5.0, 4.0, 0.5)]), config)
+    assert result.success, result.message
+    assert sorted(turn for _, turn, _ in seen) == [-1, 1]
+    (h, _, a), (_, _, b) = seen
+    assert abs(a - b) < 2.0 * config.step_size
+    for value in (a, b):
+        assert abs(goal - h) <= value <= (abs(goal - h) + math.pi * (0.5 + config.safety_margin)
+                                          + 2.0 * config.step_size)
+
+
+def test_the_look_ahead_reaches_12_m(monkeypatch):
+    """
+    A way round about 11 m along the boundary is seen (and overrules the score's other side).
+
+    With the look-ahead cut to 80 steps (8 m) it is not, and the robot goes the long way.
+    """
+    monkeypatch.setattr(boundary.BoundaryWalk, '_turning_side',
+                        lambda self, q, obstacle_arcs, wall_arcs: 1)
+    obstacles = wall_across(-1.6, 20.0)
+    config = PlannerConfig(world_bounds=())
+    result = plan((2.0, 4.0), (8.0, 4.0), obstacles, config)
+    assert result.success, result.message
+    assert [e.side for e in result.escapes] == ['right']
+    assert result.raw_path[:, 1].max() <= 4.0 + 1e-9
+    monkeypatch.setattr(boundary, 'SIDE_LOOK_AHEAD', 80)
+    short_sighted = plan((2.0, 4.0), (8.0, 4.0), obstacles, config)
+    assert [e.side for e in short_sighted.escapes] == ['left']
+    assert short_sighted.raw_length > 2.0 * result.raw_length
+
+
 def test_reversal_at_the_world_border(monkeypatch):
     """
     Where the world border cuts the boundary, the walk rounds the other way from H.
@@ -294,7 +342,7 @@ def test_reversal_at_the_world_border(monkeypatch):
     assert result.success, result.message
     raw = result.raw_path
     escape = result.escapes[0]
-    assert escape.side == 'right' and not escape.fallback
+    assert escape.side == 'left' and not escape.fallback   # the side the path rounds
     hit = raw[escape.hit_index]
     rounding = raw[escape.hit_index:escape.end_index + 1]
     assert raw[:, 1].max() > 5.6 + 0.5                     # went over the top

@@ -296,8 +296,10 @@ def test_set_puts_a_parameter_on_every_scene(bench, tiny_scenes, tmp_path, capsy
     assert routes == {'navigation'}
     assert bench('targets').main(['--scenes', '1', '--out', str(tmp_path),
                                   '--set', 'escape=navigation']) == 0
-    assert 'parameters set on every scene: escape=navigation' in capsys.readouterr().out
-    for bad in ('safety_margin=0.3', 'escape=sideways', 'no_such=1'):
+    assert 'parameters set on every scene of the set: escape=navigation' in (
+        capsys.readouterr().out)
+    for bad in ('safety_margin=0.3', 'world_bounds=[]', 'escape=sideways', 'no_such=1',
+                'step_size=0.2'):
         with pytest.raises(SystemExit) as stop:
             bench('targets').main(['--scenes', '1', '--set', bad])
         assert stop.value.code == 2
