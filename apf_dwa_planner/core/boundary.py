@@ -185,8 +185,8 @@ class BoundaryWalk(Walk):
         h = self.path[hit]
         reference = abs(goal - h)
         turn = self._turning_side(h, *self.arcs(h))
-        scored, other = self._way_round(h, turn, reference), self._way_round(h, -turn, reference)
-        if other < SIDE_RATIO * scored:
+        bound = SIDE_RATIO * self._way_round(h, turn, reference)
+        if self._way_round(h, -turn, reference, bound) < bound:
             turn = -turn                        # the other way round is clearly shorter
         if record['side'] == 0:
             record['side'] = turn
@@ -260,7 +260,8 @@ class BoundaryWalk(Walk):
             self.append(new)
             heading = motion
 
-    def _way_round(self, h: complex, turn: int, reference: float) -> float:
+    def _way_round(self, h: complex, turn: int, reference: float, bound: float = math.inf
+                   ) -> float:
         """
         Estimate the length in m of the way round from ``h`` by ``turn`` (inf: none seen).
 
@@ -270,17 +271,23 @@ class BoundaryWalk(Walk):
         for a point closer to the goal than ``reference`` from which the straight line to
         the goal is free over ``dist_max`` (or to the goal). The estimate is the length
         followed to the first such point plus its straight distance to the goal.
+
+        The search stops (inf) once it cannot come under ``bound``: after ``n`` strides at
+        ``q`` every later estimate is at least ``n * stride + |goal - q|``, each stride being
+        ``stride`` long (the triangle inequality).
         """
         q, heading = h, None
         goal, stride = self.goal, 2.0 * self.step
         field, margin, bounds = self.field, self.margin, self.bounds
         strides = SIDE_LOOK_AHEAD // 2
         for n in range(strides + 1):
+            to_goal = goal - q
+            if n * stride + abs(to_goal) >= bound:
+                break
             field.update(q, stride)
             obstacle_arcs = field.blocked_arcs(q, stride, margin)
             wall_arcs = border_arcs(q, stride, bounds)
             if n and self._leave_point(q, obstacle_arcs + wall_arcs, reference):
-                to_goal = goal - q
                 length = min(abs(to_goal), self.config.dist_max)
                 if self.segment_clear(q, q + to_goal * (length / abs(to_goal))):
                     return n * stride + abs(to_goal)

@@ -223,6 +223,11 @@ def test_unreachable_goal_is_reported_at_once(case, bounded):
     assert clearance(result.raw_path, obstacles).min() >= config.safety_margin - 1e-9
 
 
+def alike(self, h, turn, reference, bound=math.inf):
+    """Stand in for ``_way_round``: both ways round of one length, so the score decides."""
+    return 1.0
+
+
 def wall_across(low, high):
     """Discs of 0.5 m on x = 5 from y = ``low`` to ``high``: across start (2, 4) to goal (8, 4)."""
     return np.array([(5.0, y, 0.5) for y in np.arange(low, high + 0.01, 0.8)])
@@ -243,7 +248,7 @@ def test_the_clearly_shorter_way_round_overrules_the_score(monkeypatch):
     assert result.raw_path[:, 1].max() <= 4.0 + 1e-9          # never above the goal line
     assert result.raw_path[:, 1].min() < 1.6 - 0.5            # round the lower end
 
-    monkeypatch.setattr(boundary.BoundaryWalk, '_way_round', lambda self, h, turn, reference: 1.0)
+    monkeypatch.setattr(boundary.BoundaryWalk, '_way_round', alike)
     by_score = plan((2.0, 4.0), (8.0, 4.0), obstacles, config)
     assert [e.side for e in by_score.escapes] == ['left']
     assert by_score.raw_path[:, 1].max() > 8.0 + 0.5          # round the upper end
@@ -274,18 +279,24 @@ def test_a_side_without_a_way_round_in_sight_is_overruled(monkeypatch):
 
 def test_the_way_round_is_estimated_by_its_length(monkeypatch):
     """
-    ``_way_round``: the length followed to a leave point plus the straight rest to the goal.
+    The way-round estimate: the length followed to a leave point plus the straight rest.
 
     Round one disc both ways are alike, and each estimate lies between the straight distance
-    from H to the goal and that plus half the inflated circle.
+    from H to the goal and that plus half the inflated circle. With a ``bound`` the search
+    gives the same estimate when it is under the bound and inf otherwise.
     """
     seen = []
     original = boundary.BoundaryWalk._way_round
 
-    def spy(self, h, turn, reference):
+    def spy(self, h, turn, reference, bound=math.inf):
         value = original(self, h, turn, reference)
         seen.append((h, turn, value))
-        return value
+        bounded = original(self, h, turn, reference, bound)
+        assert bounded == (value if value < bound else math.inf)
+        for cut in (value - 0.01, value + 0.01):
+            assert original(self, h, turn, reference, cut) == (value if value < cut
+                                                               else math.inf)
+        return bounded
 
     monkeypatch.setattr(boundary.BoundaryWalk, '_way_round', spy)
     config = PlannerConfig(world_bounds=())
@@ -336,7 +347,7 @@ def test_reversal_at_the_world_border(monkeypatch):
         return -1                        # turn right: down along the wall, to the border
 
     monkeypatch.setattr(boundary.BoundaryWalk, '_turning_side', downwards)
-    monkeypatch.setattr(boundary.BoundaryWalk, '_way_round', lambda self, h, turn, reference: 1.0)
+    monkeypatch.setattr(boundary.BoundaryWalk, '_way_round', alike)
     config = PlannerConfig(world_bounds=WORLD)
     result = plan(start, goal, obstacles, config)
     assert result.success, result.message
@@ -364,7 +375,7 @@ def test_the_way_to_the_border_is_explored(monkeypatch):
 
     monkeypatch.setattr(boundary.BoundaryWalk, '_turning_side',
                         lambda self, q, obstacle_arcs, wall_arcs: -1)
-    monkeypatch.setattr(boundary.BoundaryWalk, '_way_round', lambda self, h, turn, reference: 1.0)
+    monkeypatch.setattr(boundary.BoundaryWalk, '_way_round', alike)
     monkeypatch.setattr(boundary.BoundaryWalk, '_follow_step', spy)
     result = plan((2.0, 2.0), (8.0, 2.0), obstacles, PlannerConfig(world_bounds=WORLD))
     assert result.success, result.message
