@@ -53,9 +53,9 @@ reported), and every verdict of no path is checked on a grid:
   enclosed).
 * *World border.* When ``world_bounds`` cut the boundary, the way from H to the border is a
   dead end: it is taken off the path, and the robot follows the boundary from H the other
-  way (a planner need not drive back what it has only explored); meeting the border a
-  second time without such a point means a
-  wall from border to border.
+  way (a planner need not drive back what it has only explored; ``Escape.side`` then names
+  the second side). Meeting the border a second time without such a point means a wall
+  from border to border.
 * *Check.* Either verdict is confirmed on the grid of :mod:`~apf_dwa_planner.core.fallback`
   (``NO_VALID_PATH`` at once); where the grid finds a way after all, the robot walks the
   grid's path (``Escape.fallback = 'grid'``).
