@@ -1,7 +1,7 @@
 """
 The escape among circles: round the obstacle, of the Bug2 / DistBug family.
 
-:class:`BoundaryWalk` escapes from a local minimum of APF (Section III.B) by following the
+:class:`BoundaryEscape` escapes from a local minimum of APF (Section III.B) by following the
 boundary of the obstacles inflated by ``safety_margin``, the paper's score G choosing the
 side, until APF can resume ("after robot escapes from local minima, we continue to use the
 traditional APF method").
@@ -71,19 +71,22 @@ from __future__ import annotations
 import math
 from typing import Dict, List, Optional, Tuple, Union
 
-from apf_dwa_planner.core.escape import Arc
+from apf_dwa_planner.core.apf import ApfWalker
+from apf_dwa_planner.core.apf import Run
 from apf_dwa_planner.core.escape import arcs_mask
 from apf_dwa_planner.core.escape import blocked_by
 from apf_dwa_planner.core.escape import border_arcs
 from apf_dwa_planner.core.escape import first_blocked
 from apf_dwa_planner.core.escape import first_free
 from apf_dwa_planner.core.escape import turning_side
+from apf_dwa_planner.core.field import Arc
 from apf_dwa_planner.core.geometry import ComplexArray
+from apf_dwa_planner.core.ledger import Failure
+from apf_dwa_planner.core.ledger import xy
+from apf_dwa_planner.core.result import Fallback
 from apf_dwa_planner.core.result import PlanStatus
 from apf_dwa_planner.core.result import Route
-from apf_dwa_planner.core.walk import Failure
-from apf_dwa_planner.core.walk import Walk
-from apf_dwa_planner.core.walk import xy
+from apf_dwa_planner.core.strategy import EscapeRecord
 import numpy as np
 
 BRIDGE_STEPS = 6
@@ -104,52 +107,84 @@ BRIDGE_SLACK = 0.2
 _HALF_PI = 0.5 * math.pi
 
 
-class BoundaryWalk(Walk):
-    """The walk whose escapes round the obstacles (steps 1-4 above)."""
+class BoundaryEscape:
+    """
+    The escape that rounds the obstacles (steps 1-4 above), one per plan.
+
+    Parameters
+    ----------
+    walker : ApfWalker
+        The walk it escapes for.
+
+    Attributes
+    ----------
+    bug : bool
+        Whether the plan is in plain Bug2 (once entered, to the end).
+    progress : float
+        Distance to the goal in m of the last hit point (or local minimum) left.
+
+    """
 
     route: Route = 'boundary'
 
-    def _escape(self, record: Dict) -> Optional[Tuple[List[complex], str]]:
+    def __init__(self, walker: ApfWalker) -> None:
+        self.walker = walker
+        self.path = walker.path
+        self.field = walker.field
+        self.config = walker.config
+        self.goal, self.step, self.margin = walker.goal, walker.step, walker.margin
+        self.bounds = walker.bounds
+        self.directions, self.num_candidates = walker.directions, walker.num_candidates
+        self.bug = False
+        self.progress = math.inf
+
+    @property
+    def fallback(self) -> Fallback:
+        """Return ``'bug2'`` once plain Bug2 has taken over, else empty."""
+        return 'bug2' if self.bug else ''
+
+    def escape(self, record: EscapeRecord) -> Optional[Run]:
         """Run steps 1-4 of the escape, then the Bug2 fallback if it comes to that."""
+        walker, path = self.walker, self.path
         goal = self.goal
-        if not self.bug and abs(goal - self.q) >= self.progress - self.step:
+        if not self.bug and abs(goal - walker.q) >= self.progress - self.step:
             self.bug = True                # APF went back: Bug2 from here on
-        reference = abs(goal - self.q)          # the local minimum, then the hit point
+        reference = abs(goal - walker.q)          # the local minimum, then the hit point
         try_at = reference - self.step          # next leave try in step 1
         spacing = self.step
         while True:
             # Step 1 (and Bug2's motion to goal): straight at the goal.
             while True:
-                self.check_time()
-                if self.try_arrive():
+                path.check_time()
+                if walker.try_arrive():
                     return None
-                q = self.q
+                q = walker.q
                 dist = abs(goal - q)
                 new = goal if dist <= self.step else q + (goal - q) * (self.step / dist)
-                if not self.segment_clear(q, new):
+                if not walker.segment_clear(q, new):
                     break
-                self.append(new)
+                path.append(new)
                 if not self.bug and abs(goal - new) <= try_at:
-                    found = self.probe(new, reference)
+                    found = walker.probe(new, reference)
                     if found is not None:
-                        record['end'] = len(self.path) - 1
+                        record.end = len(path) - 1
                         self.progress = min(self.progress, reference)
                         return found
                     spacing *= 2.0
                     try_at = abs(goal - new) - spacing
             # Steps 2-4: round the obstacle from the hit point.
-            hit = len(self.path) - 1
-            if record['hit'] < 0:
-                record['hit'] = hit
+            hit = len(path) - 1
+            if record.hit < 0:
+                record.hit = hit
             followed = self._follow(record, hit)
             if followed is None:
                 return None                     # arrived
             if not isinstance(followed, bool):
-                record['end'] = len(self.path) - 1
-                self.progress = min(self.progress, abs(goal - self.path[hit]))
+                record.end = len(path) - 1
+                self.progress = min(self.progress, abs(goal - path[hit]))
                 return followed
             # Bug2 leave: straight at the goal again from here.
-            reference = abs(goal - self.q)
+            reference = abs(goal - walker.q)
 
     def _turning_side(self, q: complex, obstacle_arcs: List[Arc], wall_arcs: List[Arc]
                       ) -> int:
@@ -174,22 +209,23 @@ class BoundaryWalk(Walk):
                                self.config.dist_max, self.goal - q)
         return turn
 
-    def _follow(self, record: Dict, hit: int) -> Union[None, bool, Tuple[List[complex], str]]:
+    def _follow(self, record: EscapeRecord, hit: int) -> Union[None, bool, Run]:
         """
         Follow the boundary from the hit point until a leave (steps 2-4).
 
         Returns ``None`` on arrival, ``True`` for a Bug2 leave (go straight again), or the
         committed look-ahead (points, outcome) when APF resumes.
         """
+        walker, path = self.walker, self.path
         goal, step = self.goal, self.step
-        h = self.path[hit]
+        h = path[hit]
         reference = abs(goal - h)
-        turn = self._turning_side(h, *self.arcs(h))
+        turn = self._turning_side(h, *walker.arcs(h))
         bound = SIDE_RATIO * self._way_round(h, turn, reference)
         if self._way_round(h, -turn, reference, bound) < bound:
             turn = -turn                        # the other way round is clearly shorter
-        if record['side'] == 0:
-            record['side'] = turn
+        if record.turn == 0:
+            record.turn = turn
         heading: Optional[complex] = None       # direction of the last follow step
         try_at = reference                      # leave tries only closer than this
         saw_leave_point = False
@@ -199,10 +235,10 @@ class BoundaryWalk(Walk):
         field, margin = self.field, self.margin
         look, look_margin = BRIDGE_STEPS * step, margin + BRIDGE_SLACK * step
         while True:
-            self.check_time()
-            if self.try_arrive():
+            path.check_time()
+            if walker.try_arrive():
                 return None
-            q = self.q
+            q = walker.q
             field.update(q, look)
             obstacle_arcs, long_arcs = field.blocked_arcs_pair(q, step, margin, look,
                                                                look_margin)
@@ -215,7 +251,7 @@ class BoundaryWalk(Walk):
                 dist = abs(goal - q)
                 if dist < try_at - step:
                     try_at = dist
-                    found = self.probe(q, reference)
+                    found = walker.probe(q, reference)
                     if found is not None:
                         return found
             # Step 3: the next step along the boundary.
@@ -223,7 +259,7 @@ class BoundaryWalk(Walk):
             if k is None:
                 raise Failure(PlanStatus.NO_VALID_PATH,
                               f'no path: every step from {xy(q)} breaks safety_margin = '
-                              f'{self.margin:g} m or leaves the world; {self.closest()}',
+                              f'{self.margin:g} m or leaves the world; {path.closest()}',
                               verdict=True)
             if cut and heading is not None:
                 # The world border cuts the boundary: back to H, and round the other way.
@@ -234,13 +270,13 @@ class BoundaryWalk(Walk):
                             PlanStatus.NO_VALID_PATH,
                             f'no path: the obstacles met at {xy(h)} reach world_bounds on '
                             f'both sides, a wall from border to border between the robot '
-                            f'and the goal; {self.closest()}', verdict=True)
+                            f'and the goal; {path.closest()}', verdict=True)
                     self.bug = True
                     borders = 0
-                self.drop_after(hit)            # the way to the border is a dead end
+                path.drop_after(hit)            # the way to the border is a dead end
                 turn, heading, try_at = -turn, None, reference
-                if hit == record['hit']:
-                    record['side'] = turn       # the side the raw path rounds
+                if hit == record.hit:
+                    record.turn = turn       # the side the raw path rounds
                 visited.clear()
                 continue
             new = q + step * self.directions[k]
@@ -253,11 +289,11 @@ class BoundaryWalk(Walk):
                         f'no path: the boundary of the obstacles met at {xy(h)} closes on '
                         f'itself with no point closer to the goal than '
                         f'{reference:.3f} m that has a free step towards it: the goal (or '
-                        f'the start) is enclosed; {self.closest()}', verdict=True)
+                        f'the start) is enclosed; {path.closest()}', verdict=True)
                 self.bug = True
                 visited.clear()
             visited.setdefault(key, []).append((new, motion))
-            self.append(new)
+            path.append(new)
             heading = motion
 
     def _way_round(self, h: complex, turn: int, reference: float, bound: float = math.inf
@@ -289,7 +325,7 @@ class BoundaryWalk(Walk):
             wall_arcs = border_arcs(q, stride, bounds)
             if n and self._leave_point(q, obstacle_arcs + wall_arcs, reference):
                 length = min(abs(to_goal), self.config.dist_max)
-                if self.segment_clear(q, q + to_goal * (length / abs(to_goal))):
+                if self.walker.segment_clear(q, q + to_goal * (length / abs(to_goal))):
                     return n * stride + abs(to_goal)
             if n == strides:
                 break

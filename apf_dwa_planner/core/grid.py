@@ -54,6 +54,10 @@ needs about 40 bytes a cell)."""
 Origin = Tuple[float, float, float]
 """Pose of the map's corner: x and y in m, yaw in rad."""
 
+DEFAULT_OCCUPIED_THRESHOLD = 65
+"""A value (0..100, percent) at or above it is occupied unless told otherwise: map_server's
+``occupied_thresh`` of 0.65 on the same scale."""
+
 
 @dataclass(frozen=True)
 class OccupancyMap:
@@ -108,8 +112,8 @@ class OccupancyMap:
 
     @classmethod
     def from_values(cls, values: npt.ArrayLike, resolution: float, origin: Sequence[float],
-                    occupied_threshold: int = 65, unknown_is_obstacle: bool = True
-                    ) -> 'OccupancyMap':
+                    occupied_threshold: int = DEFAULT_OCCUPIED_THRESHOLD,
+                    unknown_is_obstacle: bool = True) -> 'OccupancyMap':
         """
         Read ``nav_msgs/OccupancyGrid`` values: 0..100 occupancy in percent, -1 unknown.
 
@@ -187,6 +191,45 @@ class OccupancyMap:
         x, y, yaw = self.origin
         return (f'{cols} x {rows} cells of {self.resolution:g} m at ({x:g}, {y:g}, yaw '
                 f'{yaw:g})')
+
+
+class ValueGrid:
+    """
+    A map given as ``nav_msgs/OccupancyGrid`` values, with the one conversion to occupancy.
+
+    The classes that hold a map's values (the node's map message, a map_server file, a map
+    drawn in code) inherit :meth:`occupancy` from here. They provide ``values`` (int8, shape
+    (rows, cols), row 0 at the origin), ``resolution`` (m) and ``origin`` (x, y, yaw).
+    """
+
+    values: npt.NDArray[np.int8]
+    resolution: float
+    origin: Origin
+
+    def occupancy(self, occupied_threshold: int = DEFAULT_OCCUPIED_THRESHOLD,
+                  unknown_is_obstacle: bool = True) -> OccupancyMap:
+        """
+        Return the cells the planner treats as obstacles (:meth:`OccupancyMap.from_values`).
+
+        Parameters
+        ----------
+        occupied_threshold : int
+            The node's parameter of the same name: a value at or above it is occupied.
+        unknown_is_obstacle : bool
+            The node's parameter of the same name: whether -1 (unknown) is occupied.
+
+        Returns
+        -------
+        OccupancyMap
+
+        Raises
+        ------
+        ValueError
+            When the core refuses the map (values, size, resolution, origin).
+
+        """
+        return OccupancyMap.from_values(self.values, self.resolution, self.origin,
+                                        occupied_threshold, unknown_is_obstacle)
 
 
 def _dilate8(mask: BoolArray) -> BoolArray:

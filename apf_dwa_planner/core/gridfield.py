@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from typing import List, Optional, Tuple
 
-from apf_dwa_planner.core.escape import Arc
+from apf_dwa_planner.core.field import Arc
 from apf_dwa_planner.core.forces import repulsive_magnitude
 from apf_dwa_planner.core.forces import repulsive_potential_term
 from apf_dwa_planner.core.geometry import BoolArray
@@ -23,7 +23,7 @@ from apf_dwa_planner.core.geometry import FloatArray
 from apf_dwa_planner.core.grid import PreparedMap
 from apf_dwa_planner.core.obstacles import disc_arcs_pair
 from apf_dwa_planner.core.obstacles import DiscField
-from apf_dwa_planner.core.shortening import DiscShortcuts
+from apf_dwa_planner.core.obstacles import DiscShortcuts
 import numpy as np
 import numpy.typing as npt
 
@@ -431,7 +431,7 @@ class GridField:
             points = (xs[None, :] + 1j * ys[:, None]).reshape(-1)
             flat_lower, flat_upper = self.clearance_bounds(points)
             lower, upper = flat_lower.reshape(shape), flat_upper.reshape(shape)
-        circles = self.circles.grid_clearance(xs, ys, cap)
+        circles, _ = self.circles.grid_clearance(xs, ys, cap)
         return (np.minimum(lower, circles).astype(np.float64),
                 np.minimum(np.minimum(upper, circles), cap).astype(np.float64))
 

@@ -31,30 +31,37 @@ straight-line distance:
   step is tried. When that fails too, the optimistic grid (every cell a path could pass)
   decides: where it does not join the robot to the goal, ``NO_VALID_PATH`` (the goal, or
   the robot, is shut in); where it does, a passage narrower than the grid resolves may
-  remain, and this escape rounds the obstacles as among circles
-  (:mod:`~apf_dwa_planner.core.boundary`, ``Escape.route = 'boundary'``).
+  remain, and this escape rounds the obstacles as among circles: it holds a
+  :class:`~apf_dwa_planner.core.boundary.BoundaryEscape` for that
+  (``Escape.route = 'boundary'``).
 """
 
 from __future__ import annotations
 
 import math
-from typing import Callable, Dict, List, Optional, Tuple
+from typing import Callable, List, Optional, Tuple
 
-from apf_dwa_planner.core.boundary import BoundaryWalk
-from apf_dwa_planner.core.config import PlannerConfig
+from apf_dwa_planner.core.apf import ApfWalker
+from apf_dwa_planner.core.apf import Run
+from apf_dwa_planner.core.apf import Stop
+from apf_dwa_planner.core.boundary import BoundaryEscape
 from apf_dwa_planner.core.fallback import cell_path
 from apf_dwa_planner.core.fallback import connected
+from apf_dwa_planner.core.fallback import entry_cells
 from apf_dwa_planner.core.fallback import Flood
 from apf_dwa_planner.core.fallback import Grid
+from apf_dwa_planner.core.fallback import grid_box
+from apf_dwa_planner.core.field import Box
 from apf_dwa_planner.core.geometry import ComplexArray
 from apf_dwa_planner.core.geometry import FloatArray
 from apf_dwa_planner.core.geometry import TIE
+from apf_dwa_planner.core.ledger import Failure
+from apf_dwa_planner.core.ledger import xy
+from apf_dwa_planner.core.result import Fallback
 from apf_dwa_planner.core.result import PlanStatus
 from apf_dwa_planner.core.result import Route
 from apf_dwa_planner.core.shortening import shortcut_indices
-from apf_dwa_planner.core.walk import Failure
-from apf_dwa_planner.core.walk import Field
-from apf_dwa_planner.core.walk import xy
+from apf_dwa_planner.core.strategy import EscapeRecord
 import numpy as np
 
 DETOUR = 0.5
@@ -126,23 +133,45 @@ class Navigation:
         return cell_path(self.flood.waves, source)[::-1]
 
 
-class NavigationWalk(BoundaryWalk):
-    """The walk on a map, whose escapes walk down the navigation function."""
+class NavigationEscape:
+    """
+    The escape on a map, down the navigation function, one per plan.
+
+    Parameters
+    ----------
+    walker : ApfWalker
+        The walk it escapes for.
+    boundary : BoundaryEscape
+        The escape that rounds the obstacles where only a passage finer than the grid may
+        remain (with the walker's raw path).
+
+    """
 
     route: Route = 'navigation'
 
-    def __init__(self, start: FloatArray, goal: FloatArray, field: Field, config: PlannerConfig,
-                 improved: bool, deadline: float) -> None:
-        super().__init__(start, goal, field, config, improved, deadline)
+    def __init__(self, walker: ApfWalker, boundary: BoundaryEscape) -> None:
+        self.walker = walker
+        self.path = walker.path
+        self.field = walker.field
+        self.goal, self.step, self.margin = walker.goal, walker.step, walker.margin
+        self.bounds = walker.bounds
+        self.boundary = boundary
         self.navigation: Optional[Navigation] = None
         self.apf_start = 0                  # index where the current APF run began
         self.bar = math.inf                 # lowest start of an escape so far (m of NF)
 
+    @property
+    def fallback(self) -> Fallback:
+        """Return the boundary fallback's: ``'bug2'`` once plain Bug2 has taken over."""
+        return self.boundary.fallback
+
     # --- the navigation function -----------------------------------------------------------
 
-    def _box(self) -> Tuple[float, float, float, float]:
+    def _box(self) -> Box:
         """Return the grid's box: the map (and circles) with a ring, cut to the world."""
-        xmin, ymin, xmax, ymax = self._grid_box()
+        walker = self.walker
+        xmin, ymin, xmax, ymax = grid_box(walker.q, self.goal, self.field, self.margin,
+                                          self.step, self.bounds)
         if self.bounds is not None:
             extent = self.field.extent()
             if extent is not None:
@@ -151,11 +180,13 @@ class NavigationWalk(BoundaryWalk):
                 xmax, ymax = min(xmax, extent[2] + pad), min(ymax, extent[3] + pad)
         return xmin, ymin, xmax, ymax
 
+    def _entry_cells(self, grid: Grid, p: complex) -> List[Cell]:
+        return entry_cells(grid, p, self.field, self.margin, self.bounds)
+
     def _build(self, cell: float) -> Navigation:
         grid = Grid(self._box(), cell, self.field.grid_clearance, self.margin)
-        goal = self.goal
-        targets = self._entry_cells(grid, goal)
-        return Navigation(grid, targets, self.check_time)
+        targets = self._entry_cells(grid, self.goal)
+        return Navigation(grid, targets, self.path.check_time)
 
     def _sources(self, navigation: Navigation, q: complex) -> List[Cell]:
         """Cells next to ``q``, joined to it by a clear segment, from which the goal is reached."""
@@ -184,24 +215,26 @@ class NavigationWalk(BoundaryWalk):
         grid = self.navigation.grid
         where = f'a grid of {grid.cell:.3g} m'
         if not connected(grid.optimistic, grid.index(q), grid.index(self.goal),
-                         self.check_time):
+                         self.path.check_time):
             raise Failure(PlanStatus.NO_VALID_PATH,
                           f'no path: no chain of free cells joins {xy(q)} to the goal '
                           f'{xy(self.goal)} with safety_margin = {self.margin:g} m: the goal '
-                          f'(or the start) is shut in; {self.closest()} (confirmed on {where})')
+                          f'(or the start) is shut in; {self.path.closest()} (confirmed on '
+                          f'{where})')
         return None
 
     # --- the escape ------------------------------------------------------------------------
 
-    def _cut_back(self, navigation: Navigation, record: Dict) -> None:
+    def _cut_back(self, navigation: Navigation, record: EscapeRecord) -> None:
         """Cut the APF run that led here back to its best point when it ends in a detour."""
-        run = np.array(self.path[self.apf_start:], dtype=np.complex128)
+        path = self.path
+        run = np.array(path.points[self.apf_start:], dtype=np.complex128)
         cost = navigation.at(run)
         best = int(np.argmin(cost))
         if best < len(run) - 1 and cost[-1] > cost[best] + DETOUR:
-            del self.path[self.apf_start + best + 1:]
-            record['start'] = len(self.path) - 1
-            record['point'] = self.q
+            path.drop_after(self.apf_start + best)
+            record.start = len(path) - 1
+            record.point = path.q
 
     def _route(self, navigation: Navigation, q: complex, sources: List[Cell]
                ) -> List[complex]:
@@ -212,40 +245,40 @@ class NavigationWalk(BoundaryWalk):
         margin = self.margin + 1e-6
         for mode in ('paper', 'optimal'):          # the greedy pass, then the best of it
             array = np.array([[p.real, p.imag] for p in polyline])
-            keep = shortcut_indices(array, self.field, margin, mode, deadline=self.deadline)
+            keep = shortcut_indices(array, self.field, margin, mode, deadline=self.path.deadline)
             polyline = [polyline[i] for i in keep]
         return polyline
 
-    def _escape(self, record: Dict) -> Optional[Tuple[List[complex], str]]:
+    def escape(self, record: EscapeRecord) -> Optional[Run]:
         """Walk the route down the navigation function, leaving where APF makes headway."""
-        entry = self._navigation_from(self.q)
+        walker, path = self.walker, self.path
+        entry = self._navigation_from(walker.q)
         if entry is not None:
             self._cut_back(entry[0], record)
-            entry = self._navigation_from(self.q)
+            entry = self._navigation_from(walker.q)
         if entry is None:
             # Only a passage finer than the grid may remain: round the obstacles instead.
-            record['route'] = 'boundary'
-            found = super()._escape(record)
-            self.apf_start = record.get('end', len(self.path) - 1)
+            record.route = 'boundary'
+            found = self.boundary.escape(record)
+            self.apf_start = len(path) - 1 if record.end is None else record.end
             return found
         navigation, sources = entry
-        q = self.q
+        q = walker.q
         self.bar = min(self.bar, navigation.value(q))
         corners = self._route(navigation, q, sources)
         for a, b, sure in zip(corners, corners[1:], self._capsules_clear(corners)):
-            self.check_time()
-            run = self.straight_points(a, b) if sure else self.straight_run(a, b)
+            path.check_time()
+            run = walker.straight_points(a, b) if sure else walker.straight_run(a, b)
             if run is None:
                 raise Failure(PlanStatus.NO_VALID_PATH,
                               f'no path found: the route down the navigation function meets a '
                               f'tie with safety_margin = {self.margin:g} m at {xy(b)}')
-            self.extend(run)
+            path.extend(run)
             if b == self.goal:
                 return None
             found = self._leave(navigation, b)
             if found is not None:
-                record['end'] = len(self.path) - 1
-                self.apf_start = record['end']
+                record.end = self.apf_start = len(path) - 1
                 return found
         return None
 
@@ -261,16 +294,16 @@ class NavigationWalk(BoundaryWalk):
         rectangles = self.field.segments_clear(ends[:-1], ends[1:], self.margin + TIE)
         return (rectangles & caps[:-1] & caps[1:]).tolist()
 
-    def _leave(self, navigation: Navigation, p: complex
-               ) -> Optional[Tuple[List[complex], str]]:
+    def _leave(self, navigation: Navigation, p: complex) -> Optional[Run]:
         """Run the leave look-ahead from the corner ``p``: its steps if APF makes headway."""
+        walker = self.walker
         start = navigation.value(p)
         if not start < self.bar - self.step:
             return None
-        points, outcome = self.apf_run(p, self.look_ahead)
-        if outcome == 'arrived':
+        points, outcome = walker.apf_run(p, walker.look_ahead)
+        if outcome is Stop.ARRIVED:
             return points, outcome
-        if len(points) < self.look_ahead_min:
+        if len(points) < walker.look_ahead_min:
             return None
         cost = navigation.at(np.array(points, dtype=np.complex128))
         if (cost[-1] <= start - HEADWAY * self.step * len(points)

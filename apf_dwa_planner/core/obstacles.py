@@ -15,21 +15,22 @@ from __future__ import annotations
 import math
 from typing import List, Optional, Tuple
 
+from apf_dwa_planner.core.field import Arc
 from apf_dwa_planner.core.forces import disc_probe_at
 from apf_dwa_planner.core.forces import disc_repulsion_at
 from apf_dwa_planner.core.forces import disc_repulsive_potential_at
 from apf_dwa_planner.core.geometry import BoolArray
 from apf_dwa_planner.core.geometry import ComplexArray
+from apf_dwa_planner.core.geometry import fan_clear
 from apf_dwa_planner.core.geometry import FloatArray
 from apf_dwa_planner.core.geometry import segment_gap
 from apf_dwa_planner.core.geometry import segments_clear
 from apf_dwa_planner.core.geometry import surface_distance
 from apf_dwa_planner.core.geometry import TIE
-from apf_dwa_planner.core.shortening import DiscShortcuts
 import numpy as np
 
-Arc = Tuple[float, float]
-"""A blocked arc of directions: (centre angle, half-width), both in rad."""
+_FAN_CHUNK = 128
+_SMALL_FAN = 4096
 
 
 def disc_arcs_pair(q: complex, discs: List[Tuple[complex, float]], length: float,
@@ -116,6 +117,25 @@ class DiscField:
         self.anchor = complex(math.inf, math.inf)
         self.near: List[Tuple[complex, float]] = []
         self._centres = obstacles[:, 0] + 1j * obstacles[:, 1]
+
+    @classmethod
+    def of(cls, obstacles: FloatArray) -> 'DiscField':
+        """
+        Return a field of ``obstacles`` that lists every circle, for any query anywhere.
+
+        For the array questions (the shortening's, the grid fallback's); its single-point
+        answers are exact everywhere, at the cost of looking at every circle.
+
+        Parameters
+        ----------
+        obstacles : ndarray, shape (N, 3)
+            Circles (x, y, r) in m, validated.
+
+        """
+        field = cls(obstacles, math.inf, math.inf)
+        field.anchor = 0j
+        field.near = list(zip(field._centres.tolist(), obstacles[:, 2].tolist()))
+        return field
 
     def update(self, q: complex, radius: float = 0.0) -> None:
         """
@@ -292,7 +312,8 @@ class DiscField:
         """
         return surface_distance(points, self.obstacles)
 
-    def grid_clearance(self, xs: FloatArray, ys: FloatArray, cap: float) -> FloatArray:
+    def grid_clearance(self, xs: FloatArray, ys: FloatArray, cap: float
+                       ) -> Tuple[FloatArray, FloatArray]:
         """
         Clearance at the points of a grid, for :mod:`~apf_dwa_planner.core.fallback`.
 
@@ -305,8 +326,9 @@ class DiscField:
 
         Returns
         -------
-        ndarray, shape (R, C)
-            Distance in m from each grid point to the nearest surface, at most ``cap``.
+        lower, upper : ndarray, shape (R, C)
+            Distance in m from each grid point to the nearest surface, at most ``cap``
+            (exact: both bounds are the same array).
 
         """
         out = np.full((len(ys), len(xs)), cap)
@@ -317,7 +339,7 @@ class DiscField:
                 patch = out[r0:r1, c0:c1]
                 np.minimum(patch, np.hypot(xs[None, c0:c1] - x, ys[r0:r1, None] - y) - r,
                            out=patch)
-        return out
+        return out, out
 
     def shortcut_tester(self, margin: float) -> DiscShortcuts:
         """Return the shortening's tester for these circles."""
@@ -349,3 +371,84 @@ class DiscField:
 
         """
         return segments_clear(start, end, self.obstacles, margin)
+
+
+class DiscShortcuts:
+    """The circles as the shortening queries them: shortcut fans and single segments."""
+
+    def __init__(self, obstacles: FloatArray, margin: float) -> None:
+        obstacles = np.asarray(obstacles, dtype=np.float64).reshape(-1, 3)
+        self.obstacles = obstacles
+        self.centres = obstacles[:, 0] + 1j * obstacles[:, 1]
+        self.radii = obstacles[:, 2]
+        self.margin = margin
+        self.listed: List = []
+
+    def fan(self, anchor: complex, targets: ComplexArray) -> BoolArray:
+        """
+        Which shortcuts ``anchor -> targets[k]`` pass the rectangle test.
+
+        A large fan is taken in chunks of consecutive points (neighbours along a path lie
+        close together), and each chunk is tested against the obstacles that can touch the
+        bounding box of its segments only; a small one is tested at once.
+        """
+        out = np.ones(len(targets), dtype=bool)
+        if len(self.radii) == 0 or len(targets) == 0:
+            return out
+        if len(targets) * len(self.radii) <= _SMALL_FAN:
+            return fan_clear(anchor, targets, self.centres, self.radii, self.margin)
+        reach = self.radii + self.margin
+        for start in range(0, len(targets), _FAN_CHUNK):
+            chunk = targets[start:start + _FAN_CHUNK]
+            low_x = min(anchor.real, float(chunk.real.min()))
+            high_x = max(anchor.real, float(chunk.real.max()))
+            low_y = min(anchor.imag, float(chunk.imag.min()))
+            high_y = max(anchor.imag, float(chunk.imag.max()))
+            near = ((self.centres.real + reach >= low_x) & (self.centres.real - reach <= high_x)
+                    & (self.centres.imag + reach >= low_y)
+                    & (self.centres.imag - reach <= high_y))
+            if near.any():
+                out[start:start + _FAN_CHUNK] = fan_clear(anchor, chunk, self.centres[near],
+                                                          self.radii[near], self.margin)
+        return out
+
+    def keep_near(self, points: List[complex], slack: float) -> None:
+        """List the obstacles within ``slack`` of the bounding box of ``points``."""
+        xs = [p.real for p in points]
+        ys = [p.imag for p in points]
+        low = complex(min(xs), min(ys))
+        high = complex(max(xs), max(ys))
+        near = ((self.centres.real + self.radii + slack >= low.real)
+                & (self.centres.real - self.radii - slack <= high.real)
+                & (self.centres.imag + self.radii + slack >= low.imag)
+                & (self.centres.imag - self.radii - slack <= high.imag))
+        self.listed = list(zip(self.centres[near].tolist(), self.radii[near].tolist()))
+
+    def local(self, points: List[complex]) -> List:
+        """Return the listed obstacles that can touch the bounding box of ``points``."""
+        margin = self.margin
+        low_x = min(p.real for p in points) - margin
+        high_x = max(p.real for p in points) + margin
+        low_y = min(p.imag for p in points) - margin
+        high_y = max(p.imag for p in points) + margin
+        return [(c, r) for c, r in self.listed
+                if low_x - r <= c.real <= high_x + r and low_y - r <= c.imag <= high_y + r]
+
+    def clear(self, a: complex, b: complex, near: Optional[List] = None) -> bool:
+        """
+        Whether ``b`` keeps the margin and ``a -> b`` passes the rectangle test.
+
+        For the taut path's new vertices: a pass within :data:`~geometry.TIE` of a tie is
+        refused, so that the array test of the contract passes them too. ``near`` (the
+        obstacles that can touch the segment, from :meth:`local`) defaults to the listed ones.
+        """
+        margin = self.margin
+        near = self.listed if near is None else near
+        for centre, radius in near:
+            if abs(b - centre) - radius < margin:
+                return False
+        return segment_gap(a, b, near, margin) > TIE
+
+    def verify(self, path: FloatArray) -> bool:
+        """Whether every segment of ``path`` passes the array test of the path's contract."""
+        return bool(segments_clear(path[:-1], path[1:], self.obstacles, self.margin).all())

@@ -58,12 +58,15 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Literal, Optional, Sequence, Tuple, Union
+from typing import List, Literal, Optional, Sequence, Tuple, Union
 
-from apf_dwa_planner.core.boundary import BoundaryWalk
+from apf_dwa_planner.core.apf import ApfWalker
+from apf_dwa_planner.core.apf import Stop
+from apf_dwa_planner.core.boundary import BoundaryEscape
 from apf_dwa_planner.core.boundary import BRIDGE_SLACK
 from apf_dwa_planner.core.boundary import BRIDGE_STEPS
 from apf_dwa_planner.core.config import PlannerConfig
+from apf_dwa_planner.core.field import Field
 from apf_dwa_planner.core.geometry import as_obstacles
 from apf_dwa_planner.core.geometry import as_point
 from apf_dwa_planner.core.geometry import FloatArray
@@ -73,16 +76,18 @@ from apf_dwa_planner.core.geometry import path_length
 from apf_dwa_planner.core.grid import OccupancyMap
 from apf_dwa_planner.core.grid import PreparedMap
 from apf_dwa_planner.core.gridfield import GridField
-from apf_dwa_planner.core.navigation import NavigationWalk
+from apf_dwa_planner.core.ledger import Failure
+from apf_dwa_planner.core.ledger import RawPath
+from apf_dwa_planner.core.ledger import xy
+from apf_dwa_planner.core.navigation import NavigationEscape
 from apf_dwa_planner.core.obstacles import DiscField
 from apf_dwa_planner.core.result import Escape
 from apf_dwa_planner.core.result import PlanResult
 from apf_dwa_planner.core.result import PlanStatus
 from apf_dwa_planner.core.shortening import DeadlineExceeded
 from apf_dwa_planner.core.shortening import shorten_path
-from apf_dwa_planner.core.walk import Failure
-from apf_dwa_planner.core.walk import Walk
-from apf_dwa_planner.core.walk import xy
+from apf_dwa_planner.core.strategy import escape_once
+from apf_dwa_planner.core.strategy import EscapeStrategy
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -231,7 +236,7 @@ def plan(start: ArrayLike, goal: ArrayLike, obstacles: ArrayLike = (),
     reach = max(config.rho_0, config.dist_max + config.safety_margin,
                 config.safety_margin + (BRIDGE_STEPS + BRIDGE_SLACK) * step)
     skin = max(10.0 * step, 0.5)
-    field: Union[DiscField, GridField]
+    field: Field
     if grid is None:
         field = DiscField(obs, reach, skin)
     else:
@@ -242,66 +247,73 @@ def plan(start: ArrayLike, goal: ArrayLike, obstacles: ArrayLike = (),
         if problem is not None:
             return _failure(problem[0], problem[1], method, t0)
     deadline = t0 + config.timeout
-    boundary = config.escape == 'boundary' or (config.escape == 'auto' and grid is None)
-    walk_type = BoundaryWalk if boundary else NavigationWalk
-    walk = walk_type(start_xy, goal_xy, field, config, method == 'improved', deadline)
+    path = RawPath(complex(start_xy[0], start_xy[1]), complex(goal_xy[0], goal_xy[1]),
+                   config.max_iterations, config.timeout, deadline)
+    walker = ApfWalker(path, field, config, method == 'improved')
+    strategy = _strategy(walker, config.escape, grid is None)
+    escapes: List[Escape] = []
     try:
-        _run(walk)
+        _walk(walker, strategy, escapes)
     except Failure as failure:
-        return _failure(failure.status, failure.message, method, t0, walk.array(),
-                        len(walk.path) - 1, walk.escapes)
-    raw = walk.array()
+        return _failure(failure.status, failure.message, method, t0, path.array(),
+                        path.steps, escapes)
+    raw = path.array()
     iterations = len(raw) - 1
     try:
-        optimized = shorten_path(raw, obs if grid is None else field, config.safety_margin,
-                                 config.shortening, deadline=deadline)
+        optimized = shorten_path(raw, field, config.safety_margin, config.shortening,
+                                 deadline=deadline)
     except DeadlineExceeded:
         return _failure(PlanStatus.TIMEOUT,
                         f'planning exceeded timeout = {config.timeout:g} s while shortening '
                         f'({config.shortening}) a raw path of {len(raw)} points',
-                        method, t0, raw, iterations, walk.escapes)
+                        method, t0, raw, iterations, escapes)
     raw_length = path_length(raw)
     optimized_length = path_length(optimized)
-    escaped = sum(1 for e in walk.escapes if e.escaped)
+    escaped = sum(1 for e in escapes if e.escaped)
     message = (f'reached the goal {format_point(goal_xy)}: raw path {raw_length:.3f} m in '
                f'{len(raw)} points, shortened to {optimized_length:.3f} m in '
                f'{len(optimized)} points, {escaped} local minima escaped')
     return PlanResult(status=PlanStatus.SUCCESS, message=message, method=method,
                       raw_path=raw, optimized_path=optimized, raw_length=raw_length,
                       optimized_length=optimized_length, iterations=iterations,
-                      escapes=tuple(walk.escapes), planning_time=time.perf_counter() - t0)
+                      escapes=tuple(escapes), planning_time=time.perf_counter() - t0)
 
 
-def _run(walk: Walk) -> None:
+def _strategy(walker: ApfWalker, escape: str, circles: bool) -> EscapeStrategy:
+    """Return the escape of the ``escape`` parameter: ``auto`` rounds circles, navigates maps."""
+    boundary = BoundaryEscape(walker)
+    if escape == 'boundary' or (escape == 'auto' and circles):
+        return boundary
+    return NavigationEscape(walker, boundary)
+
+
+def _walk(walker: ApfWalker, strategy: EscapeStrategy, escapes: List[Escape]) -> None:
     """Walk until the goal is reached; raises :class:`Failure` otherwise."""
-    cfg = walk.config
-    pending: Optional[str] = None            # a local minimum found by a look-ahead
+    path = walker.path
+    pending: Optional[Stop] = None           # a local minimum found by a look-ahead
     while True:
         if pending is None:
-            if walk.try_arrive():
+            if walker.try_arrive():
                 return
-            walk.check_time()
-            limit = cfg.max_iterations - (len(walk.path) - 1)
-            points, outcome = walk.apf_run(walk.q, max(limit, 0))
-            walk.extend(points)
-            if outcome == 'arrived':
+            path.check_time()
+            limit = path.max_iterations - path.steps
+            points, stop = walker.apf_run(walker.q, max(limit, 0))
+            path.extend(points)
+            if stop is Stop.ARRIVED:
                 return
-            if outcome == 'limit':
-                walk._out_of_steps()
-            reason = outcome
+            if stop is Stop.LIMIT:
+                path.out_of_steps()
         else:
-            reason = pending
-        if reason == 'limit':
+            stop = pending
+        if stop is Stop.LIMIT:
             pending = None
             continue
-        if not walk.improved:
-            q = walk.q
+        if not walker.improved:
+            q = walker.q
             raise Failure(PlanStatus.NO_VALID_PATH,
-                          f'classic APF stopped at a local minimum ({reason}) at {xy(q)}, '
-                          f'{abs(walk.goal - q):.3f} m from the goal, after '
-                          f'{len(walk.path) - 1} steps')
-        pending = walk.escape(reason)
-        if pending is None:
-            return
-        if pending == 'arrived':
+                          f'classic APF stopped at a local minimum ({stop.value}) at {xy(q)}, '
+                          f'{abs(walker.goal - q):.3f} m from the goal, after '
+                          f'{path.steps} steps')
+        pending = escape_once(walker, strategy, stop.reason, escapes)
+        if pending is None or pending is Stop.ARRIVED:
             return

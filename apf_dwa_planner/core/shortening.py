@@ -33,21 +33,21 @@ from __future__ import annotations
 import heapq
 import math
 import time
-from typing import List, Optional
+from typing import List, Optional, Union
 
 from apf_dwa_planner.core.config import SHORTENING_MODES
-from apf_dwa_planner.core.geometry import BoolArray
+from apf_dwa_planner.core.field import as_field
+from apf_dwa_planner.core.field import Field
+from apf_dwa_planner.core.field import Shortcuts
 from apf_dwa_planner.core.geometry import ComplexArray
-from apf_dwa_planner.core.geometry import fan_clear
 from apf_dwa_planner.core.geometry import FloatArray
-from apf_dwa_planner.core.geometry import segment_gap
-from apf_dwa_planner.core.geometry import segments_clear
-from apf_dwa_planner.core.geometry import TIE
 import numpy as np
+from numpy.typing import ArrayLike
+
+Obstacles = Union[Field, ArrayLike]
+"""What the shortening tests against: a field, or circles (x, y, r) in m, shape (N, 3)."""
 
 _FIRST_CHUNK = 32
-_FAN_CHUNK = 128
-_SMALL_FAN = 4096
 _LARGEST_CHUNK = 256
 TIE_TOLERANCE = 1e-12
 """Relative length difference below which two subsequences count as equally short."""
@@ -71,102 +71,7 @@ def _check(deadline: Optional[float]) -> None:
         raise DeadlineExceeded()
 
 
-class DiscShortcuts:
-    """The obstacles as the shortening queries them: shortcut fans and single segments."""
-
-    def __init__(self, obstacles: FloatArray, margin: float) -> None:
-        obstacles = np.asarray(obstacles, dtype=np.float64).reshape(-1, 3)
-        self.obstacles = obstacles
-        self.centres = obstacles[:, 0] + 1j * obstacles[:, 1]
-        self.radii = obstacles[:, 2]
-        self.margin = margin
-        self.listed: List = []
-
-    def fan(self, anchor: complex, targets: ComplexArray) -> BoolArray:
-        """
-        Which shortcuts ``anchor -> targets[k]`` pass the rectangle test.
-
-        A large fan is taken in chunks of consecutive points (neighbours along a path lie
-        close together), and each chunk is tested against the obstacles that can touch the
-        bounding box of its segments only; a small one is tested at once.
-        """
-        out = np.ones(len(targets), dtype=bool)
-        if len(self.radii) == 0 or len(targets) == 0:
-            return out
-        if len(targets) * len(self.radii) <= _SMALL_FAN:
-            return fan_clear(anchor, targets, self.centres, self.radii, self.margin)
-        reach = self.radii + self.margin
-        for start in range(0, len(targets), _FAN_CHUNK):
-            chunk = targets[start:start + _FAN_CHUNK]
-            low_x = min(anchor.real, float(chunk.real.min()))
-            high_x = max(anchor.real, float(chunk.real.max()))
-            low_y = min(anchor.imag, float(chunk.imag.min()))
-            high_y = max(anchor.imag, float(chunk.imag.max()))
-            near = ((self.centres.real + reach >= low_x) & (self.centres.real - reach <= high_x)
-                    & (self.centres.imag + reach >= low_y)
-                    & (self.centres.imag - reach <= high_y))
-            if near.any():
-                out[start:start + _FAN_CHUNK] = fan_clear(anchor, chunk, self.centres[near],
-                                                          self.radii[near], self.margin)
-        return out
-
-    def keep_near(self, points: List[complex], slack: float) -> None:
-        """List the obstacles within ``slack`` of the bounding box of ``points``."""
-        xs = [p.real for p in points]
-        ys = [p.imag for p in points]
-        low = complex(min(xs), min(ys))
-        high = complex(max(xs), max(ys))
-        near = ((self.centres.real + self.radii + slack >= low.real)
-                & (self.centres.real - self.radii - slack <= high.real)
-                & (self.centres.imag + self.radii + slack >= low.imag)
-                & (self.centres.imag - self.radii - slack <= high.imag))
-        self.listed = list(zip(self.centres[near].tolist(), self.radii[near].tolist()))
-
-    def local(self, points: List[complex]) -> List:
-        """Return the listed obstacles that can touch the bounding box of ``points``."""
-        margin = self.margin
-        low_x = min(p.real for p in points) - margin
-        high_x = max(p.real for p in points) + margin
-        low_y = min(p.imag for p in points) - margin
-        high_y = max(p.imag for p in points) + margin
-        return [(c, r) for c, r in self.listed
-                if low_x - r <= c.real <= high_x + r and low_y - r <= c.imag <= high_y + r]
-
-    def clear(self, a: complex, b: complex, near: Optional[List] = None) -> bool:
-        """
-        Whether ``b`` keeps the margin and ``a -> b`` passes the rectangle test.
-
-        For the taut path's new vertices: a pass within :data:`~geometry.TIE` of a tie is
-        refused, so that the array test of the contract passes them too. ``near`` (the
-        obstacles that can touch the segment, from :meth:`local`) defaults to the listed ones.
-        """
-        margin = self.margin
-        near = self.listed if near is None else near
-        for centre, radius in near:
-            if abs(b - centre) - radius < margin:
-                return False
-        return segment_gap(a, b, near, margin) > TIE
-
-    def verify(self, path: FloatArray) -> bool:
-        """Whether every segment of ``path`` passes the array test of the path's contract."""
-        return bool(segments_clear(path[:-1], path[1:], self.obstacles, self.margin).all())
-
-
-def shortcuts(obstacles: object, margin: float) -> DiscShortcuts:
-    """
-    Return the shortcut tester of ``obstacles``: circles as an (N, 3) array, or a field (a map).
-
-    A field offers ``shortcut_tester(margin)`` (see
-    :class:`~apf_dwa_planner.core.grid.GridField`).
-    """
-    maker = getattr(obstacles, 'shortcut_tester', None)
-    if maker is not None:
-        tester: DiscShortcuts = maker(margin)
-        return tester
-    return DiscShortcuts(np.asarray(obstacles, dtype=np.float64), margin)
-
-
-def _paper_next(points: ComplexArray, anchor: int, discs: DiscShortcuts) -> int:
+def _paper_next(points: ComplexArray, anchor: int, discs: Shortcuts) -> int:
     """Next anchor of the greedy pass (Fig. 6), testing shortcuts in growing chunks."""
     last = len(points) - 1
     best = anchor + 1                      # L_{i,i+1} was checked while planning
@@ -183,7 +88,7 @@ def _paper_next(points: ComplexArray, anchor: int, discs: DiscShortcuts) -> int:
     return best
 
 
-def _farthest_next(points: ComplexArray, anchor: int, discs: DiscShortcuts) -> int:
+def _farthest_next(points: ComplexArray, anchor: int, discs: Shortcuts) -> int:
     """Farthest point from the anchor whose shortcut is accepted."""
     if anchor + 2 >= len(points):
         return anchor + 1
@@ -192,7 +97,7 @@ def _farthest_next(points: ComplexArray, anchor: int, discs: DiscShortcuts) -> i
     return anchor + 2 + int(visible[-1]) if len(visible) else anchor + 1
 
 
-def _optimal_indices(points: ComplexArray, discs: DiscShortcuts, deadline: Optional[float]
+def _optimal_indices(points: ComplexArray, discs: Shortcuts, deadline: Optional[float]
                      ) -> List[int]:
     """
     Return the shortest subsequence of accepted shortcuts, by A* over the raw points.
@@ -256,7 +161,7 @@ def _optimal_indices(points: ComplexArray, discs: DiscShortcuts, deadline: Optio
     return indices[::-1]
 
 
-def shortcut_indices(path: FloatArray, obstacles: object, safety_margin: float,
+def shortcut_indices(path: FloatArray, obstacles: Obstacles, safety_margin: float,
                      mode: str = 'paper', deadline: Optional[float] = None) -> List[int]:
     """
     Return the indices of the raw points kept by a shortening pass (Section IV, Fig. 6).
@@ -266,8 +171,8 @@ def shortcut_indices(path: FloatArray, obstacles: object, safety_margin: float,
     path : ndarray, shape (N, 2)
         Raw path T_1 ... T_n in m; consecutive segments are assumed accepted, as the
         paper does ("L_{i,i+1} has been checked when planning the path").
-    obstacles : ndarray, shape (M, 3), or a field
-        Circles (x, y, r) in m, or a field with a shortcut tester (:func:`shortcuts`).
+    obstacles : Field or array_like, shape (M, 3)
+        A field (:class:`~apf_dwa_planner.core.field.Field`), or circles (x, y, r) in m.
     safety_margin : float
         Rectangle half-width |AT_{i+k}| in m (0.2 in the paper).
     mode : {'paper', 'farthest', 'optimal'}
@@ -290,7 +195,7 @@ def shortcut_indices(path: FloatArray, obstacles: object, safety_margin: float,
     if n <= 2:
         return list(range(n))
     points = path[:, 0] + 1j * path[:, 1]
-    discs = shortcuts(obstacles, safety_margin)
+    discs = as_field(obstacles).shortcut_tester(safety_margin)
     if mode == 'optimal':
         return _optimal_indices(points, discs, deadline)
     step = _paper_next if mode == 'paper' else _farthest_next
@@ -317,7 +222,7 @@ def _turn(a: complex, b: complex, c: complex) -> float:
     return abs(math.atan2((second * first.conjugate()).imag, (second * first.conjugate()).real))
 
 
-def _pull_taut(vertices: List[complex], discs: DiscShortcuts, deadline: Optional[float]
+def _pull_taut(vertices: List[complex], discs: Shortcuts, deadline: Optional[float]
                ) -> List[complex]:
     """Pull a clear polyline taut (see ``'taut'`` in the module docstring)."""
     v = list(vertices)
@@ -371,7 +276,7 @@ def _pull_taut(vertices: List[complex], discs: DiscShortcuts, deadline: Optional
     return v
 
 
-def shorten_path(path: FloatArray, obstacles: object, safety_margin: float,
+def shorten_path(path: FloatArray, obstacles: Obstacles, safety_margin: float,
                  mode: str = 'paper', deadline: Optional[float] = None) -> FloatArray:
     """
     Shorten a path by connecting its points with accepted shortcuts (Section IV).
@@ -380,8 +285,8 @@ def shorten_path(path: FloatArray, obstacles: object, safety_margin: float,
     ----------
     path : ndarray, shape (N, 2)
         Raw path in m.
-    obstacles : ndarray, shape (M, 3), or a field
-        Circles (x, y, r) in m, or a field with a shortcut tester (:func:`shortcuts`).
+    obstacles : Field or array_like, shape (M, 3)
+        A field (:class:`~apf_dwa_planner.core.field.Field`), or circles (x, y, r) in m.
     safety_margin : float
         Rectangle half-width in m.
     mode : {'paper', 'farthest', 'optimal', 'taut'}
@@ -405,7 +310,7 @@ def shorten_path(path: FloatArray, obstacles: object, safety_margin: float,
     kept = path[shortcut_indices(path, obstacles, safety_margin, 'optimal', deadline)]
     if len(kept) <= 2:
         return kept
-    discs = shortcuts(obstacles, safety_margin)
+    discs = as_field(obstacles).shortcut_tester(safety_margin)
     taut = _pull_taut((kept[:, 0] + 1j * kept[:, 1]).tolist(), discs, deadline)
     out = np.array([[p.real, p.imag] for p in taut])
     out[0], out[-1] = path[0], path[-1]

@@ -17,7 +17,7 @@ import math
 from typing import Optional, Sequence, Tuple
 
 from apf_dwa_planner.core.grid import MAX_CELLS
-from apf_dwa_planner.core.grid import OccupancyMap
+from apf_dwa_planner.core.grid import ValueGrid
 from apf_dwa_planner.ros.conversions import pose_problem
 from apf_dwa_planner.ros.conversions import quaternion_norm
 from apf_dwa_planner.ros.conversions import QUATERNION_TOLERANCE
@@ -81,7 +81,7 @@ def planar_yaw(q: Quaternion, name: str = 'map origin') -> float:
 
 
 @dataclass(frozen=True)
-class MapValues:
+class MapValues(ValueGrid):
     """
     The content of a map message that passed every check of :func:`map_values`.
 
@@ -123,27 +123,6 @@ class MapValues:
         return (other is not None and self.resolution == other.resolution
                 and self.origin == other.origin
                 and np.array_equal(self.values, other.values))
-
-    def occupancy(self, occupied_threshold: int = 65,
-                  unknown_is_obstacle: bool = True) -> OccupancyMap:
-        """
-        Return the core's map: a cell is occupied when its value >= ``occupied_threshold``.
-
-        Parameters
-        ----------
-        occupied_threshold : int
-            The parameter of the same name (1..100).
-        unknown_is_obstacle : bool
-            Whether -1 (unknown) is occupied.
-
-        Returns
-        -------
-        apf_dwa_planner.core.grid.OccupancyMap
-            The occupied cells, the resolution and the origin.
-
-        """
-        return OccupancyMap.from_values(self.values, self.resolution, self.origin,
-                                        occupied_threshold, unknown_is_obstacle)
 
 
 def _float32_decimal(value: float) -> float:

@@ -29,6 +29,7 @@ from apf_dwa_planner.core import ParameterSpec
 from apf_dwa_planner.core import PlannerConfig
 from apf_dwa_planner.core.geometry import as_obstacles
 from apf_dwa_planner.core.geometry import as_point
+from apf_dwa_planner.core.grid import DEFAULT_OCCUPIED_THRESHOLD
 from apf_dwa_planner.ros.descriptors import constraints_text
 from apf_dwa_planner.ros.descriptors import descriptor
 from apf_dwa_planner.ros.descriptors import format_number
@@ -71,7 +72,7 @@ NODE_PARAMETERS: Tuple[ParameterSpec, ...] = (
         'Replan to the active goal and publish again when the obstacles (markers, '
         'static_obstacles, the map) change'),
     ParameterSpec(
-        'occupied_threshold', 'integer', 65,
+        'occupied_threshold', 'integer', DEFAULT_OCCUPIED_THRESHOLD,
         'A cell of the map (nav_msgs/OccupancyGrid on map) whose occupancy value (0..100, '
         'percent) is at or above this is an obstacle; below it the cell is free',
         minimum=1, maximum=100),
@@ -134,7 +135,7 @@ class NodeSettings:
     static_obstacles: FloatArray = dataclasses.field(compare=False)
     method: str
     replan_on_obstacle_change: bool
-    occupied_threshold: int = 65
+    occupied_threshold: int = DEFAULT_OCCUPIED_THRESHOLD
     unknown_is_obstacle: bool = True
 
     def _key(self) -> Tuple[object, ...]:

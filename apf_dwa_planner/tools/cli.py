@@ -48,6 +48,7 @@ from apf_dwa_planner.core import plan
 from apf_dwa_planner.core import PlannerConfig
 from apf_dwa_planner.core import PlanResult
 from apf_dwa_planner.core import SHORTENING_MODES
+from apf_dwa_planner.core.grid import DEFAULT_OCCUPIED_THRESHOLD
 from apf_dwa_planner.tools.map_input import load_map_input
 from apf_dwa_planner.tools.map_input import map_scene
 from apf_dwa_planner.tools.map_input import MapInput
@@ -318,8 +319,8 @@ def build_parser() -> ToolParser:
                       help="goal in m (needed with --map, but for 'example'; replaces a "
                            "scene's)")
     maps.add_argument('--occupied-threshold', type=int, default=None, metavar='N',
-                      help='a map value (0..100) at or above N is an obstacle (default: 65, '
-                           "the node's occupied_threshold)")
+                      help=f'a map value (0..100) at or above N is an obstacle (default: '
+                           f"{DEFAULT_OCCUPIED_THRESHOLD}, the node's occupied_threshold)")
     maps.add_argument('--unknown-free', action='store_true',
                       help="unknown map cells (-1) are free (the node's "
                            'unknown_is_obstacle: false); by default they are obstacles')

@@ -16,6 +16,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Callable, Dict, Optional, Tuple
 
+from apf_dwa_planner.core.grid import DEFAULT_OCCUPIED_THRESHOLD
 from apf_dwa_planner.core.grid import PreparedMap
 from apf_dwa_planner.tools.map_io import EXAMPLE_GOAL
 from apf_dwa_planner.tools.map_io import example_map_path
@@ -29,7 +30,7 @@ from apf_dwa_planner.tools.scenes import Scene
 MapRule = Tuple[int, bool]
 """How map cells become obstacles: ``(occupied_threshold, unknown_is_obstacle)``."""
 
-DEFAULT_RULE: MapRule = (65, True)
+DEFAULT_RULE: MapRule = (DEFAULT_OCCUPIED_THRESHOLD, True)
 """The node's defaults."""
 
 

@@ -16,6 +16,7 @@ from pathlib import Path
 import time
 from typing import Dict, Optional, Sequence, Union
 
+from apf_dwa_planner.core.grid import DEFAULT_OCCUPIED_THRESHOLD
 from apf_dwa_planner.core.grid import PreparedMap
 from apf_dwa_planner.tools.map_io import EXAMPLE_GOAL
 from apf_dwa_planner.tools.map_io import EXAMPLE_MAP
@@ -25,9 +26,6 @@ from apf_dwa_planner.tools.map_io import MapFile
 from apf_dwa_planner.tools.map_io import resolve_map
 from apf_dwa_planner.tools.map_layer import MapLayer
 from apf_dwa_planner.tools.scenes import Scene
-
-DEFAULT_OCCUPIED_THRESHOLD = 65
-"""The node's default ``occupied_threshold``."""
 
 THRESHOLD_RANGE = (1, 100)
 """Allowed ``--occupied-threshold`` values (the node's parameter range)."""

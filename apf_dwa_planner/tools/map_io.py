@@ -47,7 +47,7 @@ import os
 from pathlib import Path
 from typing import Mapping, Optional, Tuple
 
-from apf_dwa_planner.core.grid import OccupancyMap
+from apf_dwa_planner.core.grid import ValueGrid
 from apf_dwa_planner.tools.images import DecodedImage
 from apf_dwa_planner.tools.images import PathLike
 from apf_dwa_planner.tools.images import QUANTUM_MAX
@@ -117,7 +117,7 @@ class MapYaml:
 
 
 @dataclass(frozen=True)
-class MapFile:
+class MapFile(ValueGrid):
     """
     A map as ``nav_msgs/OccupancyGrid`` would carry it.
 
@@ -158,18 +158,6 @@ class MapFile:
     def shape(self) -> Tuple[int, int]:
         """Return (rows, cols)."""
         return int(self.values.shape[0]), int(self.values.shape[1])
-
-    def occupancy(self, occupied_threshold: int = 65,
-                  unknown_is_obstacle: bool = True) -> OccupancyMap:
-        """
-        Return the cells the planner treats as obstacles, by the node's rule.
-
-        The rule's two values are the node's parameters of the same names (see
-        :meth:`~apf_dwa_planner.core.grid.OccupancyMap.from_values`, which raises
-        :class:`ValueError` when the core refuses the map).
-        """
-        return OccupancyMap.from_values(self.values, self.resolution, self.origin,
-                                        occupied_threshold, unknown_is_obstacle)
 
     def counts(self) -> Tuple[int, int, int]:
         """Return the numbers of cells that are 100 (occupied), -1 (unknown) and the rest."""

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import math
 from typing import Optional, Tuple, TYPE_CHECKING, Union
 
+from apf_dwa_planner.core.grid import DEFAULT_OCCUPIED_THRESHOLD
 from apf_dwa_planner.core.grid import OccupancyMap
 from apf_dwa_planner.tools.map_io import MapFile
 import numpy as np
@@ -67,7 +68,7 @@ class MapLayer:
     @classmethod
     def from_values(cls, values: npt.ArrayLike, resolution: float,
                     origin: Tuple[float, float, float] = (0.0, 0.0, 0.0),
-                    occupied_threshold: int = 65,
+                    occupied_threshold: int = DEFAULT_OCCUPIED_THRESHOLD,
                     unknown_is_obstacle: bool = True) -> 'MapLayer':
         """
         Class OccupancyGrid values (-1..100, row 0 at the origin) by the planner's rule.
@@ -91,9 +92,11 @@ class MapLayer:
 
         """
         grid = np.asarray(values)
+        occupied = OccupancyMap.from_values(grid, resolution, origin, occupied_threshold,
+                                            unknown_is_obstacle).occupied
         classes = np.full(grid.shape, FREE, dtype=np.uint8)
         classes[grid == -1] = UNKNOWN
-        classes[grid >= occupied_threshold] = OCCUPIED
+        classes[occupied & (grid != -1)] = OCCUPIED
         return cls(classes, float(resolution), _origin(origin), bool(unknown_is_obstacle))
 
     @property
@@ -115,7 +118,7 @@ def _origin(origin: Tuple[float, ...]) -> Tuple[float, float, float]:
     return x, y, yaw
 
 
-def as_layer(grid: GridLike, occupied_threshold: int = 65,
+def as_layer(grid: GridLike, occupied_threshold: int = DEFAULT_OCCUPIED_THRESHOLD,
              unknown_is_obstacle: bool = True) -> MapLayer:
     """
     Return the layer of a map given as a layer, a map file or a core occupancy map.

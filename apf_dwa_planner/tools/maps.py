@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import math
 from typing import List, Tuple
 
-from apf_dwa_planner.core.grid import OccupancyMap
+from apf_dwa_planner.core.grid import ValueGrid
 import numpy as np
 import numpy.typing as npt
 
@@ -24,7 +24,7 @@ UNKNOWN = np.int8(-1)
 
 
 @dataclass(frozen=True)
-class MapScene:
+class MapScene(ValueGrid):
     """
     A map with a start and a goal.
 
@@ -39,12 +39,6 @@ class MapScene:
     start: Tuple[float, float]
     goal: Tuple[float, float]
     origin: Tuple[float, float, float] = (0.0, 0.0, 0.0)
-
-    def occupancy(self, occupied_threshold: int = 65,
-                  unknown_is_obstacle: bool = True) -> OccupancyMap:
-        """Return the scene's :class:`~apf_dwa_planner.core.grid.OccupancyMap`."""
-        return OccupancyMap.from_values(self.values, self.resolution, self.origin,
-                                        occupied_threshold, unknown_is_obstacle)
 
 
 class Canvas:

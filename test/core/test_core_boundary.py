@@ -12,8 +12,9 @@ import math
 from apf_dwa_planner.core import plan
 from apf_dwa_planner.core import PlannerConfig
 from apf_dwa_planner.core import PlanStatus
+import apf_dwa_planner.core.apf as apf
 import apf_dwa_planner.core.boundary as boundary
-from apf_dwa_planner.core.walk import Failure
+from apf_dwa_planner.core.ledger import Failure
 from apf_dwa_planner.tools.reference import shortest_path
 from apf_dwa_planner.tools.scenes import BUILTIN_SCENES
 from apf_dwa_planner.tools.scenes import random_scene
@@ -248,7 +249,7 @@ def test_the_clearly_shorter_way_round_overrules_the_score(monkeypatch):
     assert result.raw_path[:, 1].max() <= 4.0 + 1e-9          # never above the goal line
     assert result.raw_path[:, 1].min() < 1.6 - 0.5            # round the lower end
 
-    monkeypatch.setattr(boundary.BoundaryWalk, '_way_round', alike)
+    monkeypatch.setattr(boundary.BoundaryEscape, '_way_round', alike)
     by_score = plan((2.0, 4.0), (8.0, 4.0), obstacles, config)
     assert [e.side for e in by_score.escapes] == ['left']
     assert by_score.raw_path[:, 1].max() > 8.0 + 0.5          # round the upper end
@@ -258,7 +259,7 @@ def test_the_clearly_shorter_way_round_overrules_the_score(monkeypatch):
 @pytest.mark.parametrize('forced', [1, -1])
 def test_the_score_decides_between_ways_of_about_the_same_length(monkeypatch, forced):
     """A wall symmetric about the goal line: the side the score gives is kept, either one."""
-    monkeypatch.setattr(boundary.BoundaryWalk, '_turning_side',
+    monkeypatch.setattr(boundary.BoundaryEscape, '_turning_side',
                         lambda self, q, obstacle_arcs, wall_arcs: forced)
     result = plan((2.0, 4.0), (8.0, 4.0), wall_across(0.8, 7.2), PlannerConfig(world_bounds=()))
     assert result.success, result.message
@@ -269,7 +270,7 @@ def test_the_score_decides_between_ways_of_about_the_same_length(monkeypatch, fo
 
 def test_a_side_without_a_way_round_in_sight_is_overruled(monkeypatch):
     """The wall goes up 16 m, beyond the look-ahead: the score's upward turn is overruled."""
-    monkeypatch.setattr(boundary.BoundaryWalk, '_turning_side',
+    monkeypatch.setattr(boundary.BoundaryEscape, '_turning_side',
                         lambda self, q, obstacle_arcs, wall_arcs: 1)
     result = plan((2.0, 4.0), (8.0, 4.0), wall_across(1.6, 20.0), PlannerConfig(world_bounds=()))
     assert result.success, result.message
@@ -286,7 +287,7 @@ def test_the_way_round_is_estimated_by_its_length(monkeypatch):
     gives the same estimate when it is under the bound and inf otherwise.
     """
     seen = []
-    original = boundary.BoundaryWalk._way_round
+    original = boundary.BoundaryEscape._way_round
 
     def spy(self, h, turn, reference, bound=math.inf):
         value = original(self, h, turn, reference)
@@ -298,7 +299,7 @@ def test_the_way_round_is_estimated_by_its_length(monkeypatch):
                                                                else math.inf)
         return bounded
 
-    monkeypatch.setattr(boundary.BoundaryWalk, '_way_round', spy)
+    monkeypatch.setattr(boundary.BoundaryEscape, '_way_round', spy)
     config = PlannerConfig(world_bounds=())
     goal = 8.0 + 4.0j
     result = plan((2.0, 4.0), (8.0, 4.0), np.array([(5.0, 4.0, 0.5)]), config)
@@ -317,7 +318,7 @@ def test_the_look_ahead_reaches_12_m(monkeypatch):
 
     With the look-ahead cut to 80 steps (8 m) it is not, and the robot goes the long way.
     """
-    monkeypatch.setattr(boundary.BoundaryWalk, '_turning_side',
+    monkeypatch.setattr(boundary.BoundaryEscape, '_turning_side',
                         lambda self, q, obstacle_arcs, wall_arcs: 1)
     obstacles = wall_across(-1.6, 20.0)
     config = PlannerConfig(world_bounds=())
@@ -346,8 +347,8 @@ def test_reversal_at_the_world_border(monkeypatch):
     def downwards(self, q, obstacle_arcs, wall_arcs):
         return -1                        # turn right: down along the wall, to the border
 
-    monkeypatch.setattr(boundary.BoundaryWalk, '_turning_side', downwards)
-    monkeypatch.setattr(boundary.BoundaryWalk, '_way_round', alike)
+    monkeypatch.setattr(boundary.BoundaryEscape, '_turning_side', downwards)
+    monkeypatch.setattr(boundary.BoundaryEscape, '_way_round', alike)
     config = PlannerConfig(world_bounds=WORLD)
     result = plan(start, goal, obstacles, config)
     assert result.success, result.message
@@ -367,16 +368,16 @@ def test_the_way_to_the_border_is_explored(monkeypatch):
     """The dead end to the border is followed (and dropped): the walk does meet the border."""
     obstacles = np.array([(5.0, y, 0.5) for y in np.arange(0.0, 5.7, 0.8)])
     lowest = []
-    original = boundary.BoundaryWalk._follow_step
+    original = boundary.BoundaryEscape._follow_step
 
     def spy(self, q, *args, **kwargs):
         lowest.append(q.imag)
         return original(self, q, *args, **kwargs)
 
-    monkeypatch.setattr(boundary.BoundaryWalk, '_turning_side',
+    monkeypatch.setattr(boundary.BoundaryEscape, '_turning_side',
                         lambda self, q, obstacle_arcs, wall_arcs: -1)
-    monkeypatch.setattr(boundary.BoundaryWalk, '_way_round', alike)
-    monkeypatch.setattr(boundary.BoundaryWalk, '_follow_step', spy)
+    monkeypatch.setattr(boundary.BoundaryEscape, '_way_round', alike)
+    monkeypatch.setattr(boundary.BoundaryEscape, '_follow_step', spy)
     result = plan((2.0, 2.0), (8.0, 2.0), obstacles, PlannerConfig(world_bounds=WORLD))
     assert result.success, result.message
     assert min(lowest) < 0.5 < result.raw_path[:, 1].min()
@@ -387,7 +388,7 @@ def test_grid_fallback_takes_over_from_a_false_verdict(monkeypatch):
     def false_verdict(self, record, hit):
         raise Failure(PlanStatus.NO_VALID_PATH, 'no path: a test', verdict=True)
 
-    monkeypatch.setattr(boundary.BoundaryWalk, '_follow', false_verdict)
+    monkeypatch.setattr(boundary.BoundaryEscape, '_follow', false_verdict)
     check_fallback('u_trap', 'grid')
 
 
@@ -398,7 +399,7 @@ def test_bug2_fallback_when_every_look_ahead_fails(monkeypatch):
     Bug2 goes straight at the goal from the first point closer than the hit point with a
     free step towards it.
     """
-    monkeypatch.setattr(boundary.BoundaryWalk, 'probe', lambda self, q, reference: None)
+    monkeypatch.setattr(apf.ApfWalker, 'probe', lambda self, q, reference: None)
     check_fallback('potential_well', 'bug2')
 
 

@@ -11,12 +11,12 @@ import math
 
 from apf_dwa_planner.core import plan
 from apf_dwa_planner.core import PlannerConfig
+import apf_dwa_planner.core.apf as walk
 from apf_dwa_planner.core.forces import attractive_force
 from apf_dwa_planner.core.forces import attractive_potential
 from apf_dwa_planner.core.forces import repulsive_force
 from apf_dwa_planner.core.forces import repulsive_potential
 from apf_dwa_planner.core.forces import resultant_force
-import apf_dwa_planner.core.walk as walk
 from apf_dwa_planner.tools.scenes import BUILTIN_SCENES
 import numpy as np
 import pytest

@@ -187,7 +187,7 @@ def test_fallback_grid_bounds_match_the_pointwise_bounds(yaw):
     lower, upper = field.grid_clearance(xs, ys, 4.0)
     points = (xs[None, :] + 1j * ys[:, None]).reshape(-1)
     lo, up = field.clearance_bounds(points)
-    circles = field.circles.grid_clearance(xs, ys, 4.0).reshape(-1)
+    circles = field.circles.grid_clearance(xs, ys, 4.0)[0].reshape(-1)
     assert np.allclose(lower.reshape(-1), np.minimum(lo, circles))
     assert np.allclose(upper.reshape(-1), np.minimum(np.minimum(up, circles), 4.0))
     truth = field.global_clearance(np.stack([points.real, points.imag], axis=1))
