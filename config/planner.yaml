@@ -38,10 +38,11 @@ apf_dwa_planner:
     # point), optimal (shortest subsequence), taut (optimal pulled taut, vertices off the raw
     # points). string: one of: paper, farthest, optimal, taut
     shortening: 'paper'
-    # Escape from local minima: auto (boundary among circles, navigation on a map), boundary
-    # (round the obstacles, Bug2 family, with the score G), navigation (down the navigation
-    # function of a grid, APF again where it makes headway). string: one of: auto, boundary,
-    # navigation
+    # Escape from local minima: auto (boundary among circles, navigation on a map), paper (the
+    # paper's Section III.B: move to the best point of the score G until the potential is below
+    # the minimum's; may fail in deep traps), boundary (round the obstacles, Bug2 family; G
+    # picks the side), navigation (down the navigation function of a grid, APF again where it
+    # makes headway). string: one of: auto, paper, boundary, navigation
     escape: 'auto'
     # A local minimum is declared when a step returns within step_size/2 of one of this many
     # previous points. integer: 2 to 100000

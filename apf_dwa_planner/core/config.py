@@ -19,10 +19,10 @@ ShorteningMode = Literal['paper', 'farthest', 'optimal', 'taut']
 
 SHORTENING_MODES: Tuple[ShorteningMode, ...] = ('paper', 'farthest', 'optimal', 'taut')
 
-EscapeMode = Literal['auto', 'boundary', 'navigation']
+EscapeMode = Literal['auto', 'paper', 'boundary', 'navigation']
 """How the improved method escapes a local minimum (:mod:`~apf_dwa_planner.core.planner`)."""
 
-ESCAPE_MODES: Tuple[EscapeMode, ...] = ('auto', 'boundary', 'navigation')
+ESCAPE_MODES: Tuple[EscapeMode, ...] = ('auto', 'paper', 'boundary', 'navigation')
 
 ParameterKind = Literal['double', 'integer', 'string', 'bool', 'double_array']
 """The type of a parameter, as ROS 2 names it."""
@@ -172,8 +172,10 @@ class PlannerConfig:
         choices=SHORTENING_MODES)
     escape: str = _param(
         'auto', 'string', 'Escape from local minima: auto (boundary among circles, navigation '
-        'on a map), boundary (round the obstacles, Bug2 family, with the score G), navigation '
-        '(down the navigation function of a grid, APF again where it makes headway)', '',
+        "on a map), paper (the paper's Section III.B: move to the best point of the score G "
+        "until the potential is below the minimum's; may fail in deep traps), boundary (round "
+        'the obstacles, Bug2 family; G picks the side), navigation (down the navigation '
+        'function of a grid, APF again where it makes headway)', '',
         choices=ESCAPE_MODES)
     oscillation_window: int = _param(
         20, 'integer', 'A local minimum is declared when a step returns within '

@@ -11,16 +11,15 @@ angles in rad, counter-clockwise from +x; candidate ``k`` lies at ``2 pi k / num
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import List, Optional, Sequence, Tuple
 
+from apf_dwa_planner.core.field import Arc
 from apf_dwa_planner.core.geometry import BoolArray
 from apf_dwa_planner.core.geometry import FloatArray
 import numpy as np
 import numpy.typing as npt
-
-Arc = Tuple[float, float]
-"""An open arc of blocked directions: (centre angle, half-width), in rad."""
 
 TWO_PI = 2.0 * math.pi
 
@@ -277,6 +276,14 @@ def first_blocked(arcs: Sequence[Arc], start: float, turn: int, span: float
     return start + turn * (best + 1e-9)
 
 
+@functools.lru_cache(maxsize=8)
+def _candidate_angles(num_candidates: int) -> FloatArray:
+    """Angles in rad of the candidates, a read-only array shared by every call."""
+    angles: FloatArray = np.arange(num_candidates, dtype=np.float64) * (TWO_PI / num_candidates)
+    angles.setflags(write=False)
+    return angles
+
+
 def arcs_mask(arcs: Sequence[Arc], num_candidates: int) -> BoolArray:
     """
     Which candidates lie inside some arc.
@@ -294,7 +301,7 @@ def arcs_mask(arcs: Sequence[Arc], num_candidates: int) -> BoolArray:
         ``True`` where the candidate is blocked.
 
     """
-    angles = np.arange(num_candidates) * (TWO_PI / num_candidates)
+    angles = _candidate_angles(num_candidates)
     blocked = np.zeros(num_candidates, dtype=bool)
     for centre, half_width in arcs:
         offset = (angles - centre + math.pi) % TWO_PI - math.pi

@@ -116,6 +116,8 @@ class DiscField:
         self.skin = skin
         self.anchor = complex(math.inf, math.inf)
         self.near: List[Tuple[complex, float]] = []
+        self._near_centres: ComplexArray = np.zeros(0, dtype=np.complex128)
+        self._near_radii: FloatArray = np.zeros(0)
         self._centres = obstacles[:, 0] + 1j * obstacles[:, 1]
 
     @classmethod
@@ -134,6 +136,7 @@ class DiscField:
         """
         field = cls(obstacles, math.inf, math.inf)
         field.anchor = 0j
+        field._near_centres, field._near_radii = field._centres, obstacles[:, 2]
         field.near = list(zip(field._centres.tolist(), obstacles[:, 2].tolist()))
         return field
 
@@ -156,7 +159,8 @@ class DiscField:
             return
         surface = np.abs(self._centres - q) - self.obstacles[:, 2]
         keep = np.flatnonzero(surface <= self.reach + self.skin)
-        self.near = list(zip(self._centres[keep].tolist(), self.obstacles[keep, 2].tolist()))
+        self._near_centres, self._near_radii = self._centres[keep], self.obstacles[keep, 2]
+        self.near = list(zip(self._near_centres.tolist(), self._near_radii.tolist()))
 
     @property
     def horizon(self) -> float:
@@ -289,8 +293,7 @@ class DiscField:
         """
         out = np.full(len(points), self.reach)
         if self.near:
-            centres = np.array([c for c, _ in self.near])
-            radii = np.array([r for _, r in self.near])
+            centres, radii = self._near_centres, self._near_radii
             surface = (np.abs(centres[:, None] - points[None, :]) - radii[:, None]).min(axis=0)
             np.minimum(out, surface, out=out)
         return out

@@ -81,6 +81,7 @@ from apf_dwa_planner.core.ledger import RawPath
 from apf_dwa_planner.core.ledger import xy
 from apf_dwa_planner.core.navigation import NavigationEscape
 from apf_dwa_planner.core.obstacles import DiscField
+from apf_dwa_planner.core.paper_escape import PaperEscape
 from apf_dwa_planner.core.result import Escape
 from apf_dwa_planner.core.result import PlanResult
 from apf_dwa_planner.core.result import PlanStatus
@@ -281,6 +282,8 @@ def plan(start: ArrayLike, goal: ArrayLike, obstacles: ArrayLike = (),
 
 def _strategy(walker: ApfWalker, escape: str, circles: bool) -> EscapeStrategy:
     """Return the escape of the ``escape`` parameter: ``auto`` rounds circles, navigates maps."""
+    if escape == 'paper':
+        return PaperEscape(walker)
     boundary = BoundaryEscape(walker)
     if escape == 'boundary' or (escape == 'auto' and circles):
         return boundary

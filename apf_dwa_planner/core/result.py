@@ -44,8 +44,9 @@ Side = Literal['left', 'right', '']
 Fallback = Literal['', 'bug2', 'grid']
 """The fallback a plan was in (empty: none)."""
 
-Route = Literal['boundary', 'navigation']
-"""How an escape moved: round the obstacles, or down a map's navigation function."""
+Route = Literal['paper', 'boundary', 'navigation']
+"""How an escape moved: to the best-scored points (the paper's), round the obstacles, or
+down a map's navigation function."""
 
 
 @dataclass(frozen=True)
@@ -75,9 +76,11 @@ class Escape:
         Empty, or the fallback the plan was in when this escape ended: ``'bug2'`` (plain
         Bug2 after APF went back) or ``'grid'`` (the grid path of the fallback module).
     route : str
-        ``'boundary'``: the escape followed the boundary of the obstacles (circles, see
-        :mod:`~apf_dwa_planner.core.boundary`); ``'navigation'``: it walked down the
-        navigation function of a map (see :mod:`~apf_dwa_planner.core.navigation`).
+        ``'paper'``: the escape moved to the best-scored points of the escape circle
+        (Section III.B, :mod:`~apf_dwa_planner.core.paper_escape`); ``'boundary'``: it
+        followed the boundary of the obstacles (:mod:`~apf_dwa_planner.core.boundary`);
+        ``'navigation'``: it walked down the navigation function of a map (see
+        :mod:`~apf_dwa_planner.core.navigation`).
 
     """
 

@@ -10,6 +10,7 @@ against an independent polygon distance).
 import math
 import warnings
 
+from apf_dwa_planner.core import ESCAPE_MODES
 from apf_dwa_planner.core import METHODS
 from apf_dwa_planner.core import plan
 from apf_dwa_planner.core import PlannerConfig
@@ -148,12 +149,12 @@ def test_random_scenes_all_modes(scene, method):
 
 @settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(scene=scenes(), method=st.sampled_from(METHODS),
-       mode=st.sampled_from(SHORTENING_MODES))
-def test_same_input_same_output(scene, method, mode):
+       mode=st.sampled_from(SHORTENING_MODES), escape=st.sampled_from(ESCAPE_MODES))
+def test_same_input_same_output(scene, method, mode, escape):
     """Two calls with equal input give bit-identical paths, statuses and escapes."""
     start, goal, obstacles, bounds = scene
-    config = PlannerConfig(world_bounds=bounds, shortening=mode, max_iterations=3000,
-                           timeout=60.0)
+    config = PlannerConfig(world_bounds=bounds, shortening=mode, escape=escape,
+                           max_iterations=3000, timeout=60.0)
     a = plan(start, goal, obstacles, config, method)
     b = plan(tuple(start), tuple(goal), obstacles.copy(), config, method)
     assert a.status is b.status and a.message == b.message
@@ -200,7 +201,7 @@ def test_classic_path_is_a_prefix_of_improved(scene):
 
 @st.composite
 def configs(draw):
-    """Draw a valid PlannerConfig with the step, margins, gains and tolerances varied."""
+    """Draw a valid PlannerConfig: step, margins, gains, tolerances and the escape varied."""
     step = draw(st.floats(0.02, 0.5))
     return PlannerConfig(
         k_att=draw(st.floats(0.5, 20.0)), k_rep=draw(st.floats(0.0, 50.0)),
@@ -209,7 +210,8 @@ def configs(draw):
         num_candidates=draw(st.integers(8, 400)),
         goal_tolerance=step + draw(st.sampled_from([0.0, 0.5, 1.0])) * draw(st.floats(0.0, 3.0)),
         oscillation_window=draw(st.integers(2, 40)), max_iterations=2000, timeout=60.0,
-        world_bounds=WORLD, shortening=draw(st.sampled_from(SHORTENING_MODES)))
+        world_bounds=WORLD, shortening=draw(st.sampled_from(SHORTENING_MODES)),
+        escape=draw(st.sampled_from(ESCAPE_MODES)))
 
 
 # Pinned example (a regression, see test_core_planner.test_large_goal_tolerance_arrival_...):
