@@ -19,7 +19,7 @@ PYTHON ?= python3
 VENV ?= .venv
 VENV_PYTHON := $(VENV)/bin/python
 STAMP := $(VENV)/.apf_dwa_planner-installed
-SCRIPTS := planner apf-dwa-plan demo
+SCRIPTS := planner apf-dwa-plan demo map_publisher
 
 # Keep DDS discovery on this machine (demo, tests and benchmarks talk only between local
 # processes); override with `make demo ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`.

@@ -40,6 +40,7 @@ setup(
             'planner = apf_dwa_planner.ros.node:main',
             'apf-dwa-plan = apf_dwa_planner.tools.cli:main',
             'demo = apf_dwa_planner.tools.demo:main',
+            'map_publisher = apf_dwa_planner.tools.map_publisher:main',
         ],
     },
 )

@@ -3,8 +3,11 @@ The layers' arrows point down: core <- ros <- tools, and nothing else.
 
 ``core`` imports the standard library and numpy only (no rclpy, no message types, no other
 layer); ``ros`` imports core but never tools; ``tools`` imports core and, from the ROS layer,
-only its client and the parameter schema (``ros.client``, ``ros.parameters``,
-``ros.descriptors``). Every import statement counts, those inside functions included.
+only its client, the parameter schema (``ros.client``, ``ros.parameters``,
+``ros.descriptors``) and the map publisher's process (``ros.map_publisher``: the
+``map_publisher`` executable lives in tools, where maps are read from files, and hands its
+loader to the ROS side, which reads no files). Every import statement counts, those inside
+functions included.
 """
 
 import ast
@@ -25,7 +28,7 @@ RULES = {
             'layers': {'core', 'ros'}, 'ros_modules': None},
     'tools': {'third_party': {'numpy', 'yaml', 'matplotlib', 'ament_index_python'},
               'layers': {'core', 'tools', 'ros'},
-              'ros_modules': {'client', 'parameters', 'descriptors'}},
+              'ros_modules': {'client', 'parameters', 'descriptors', 'map_publisher'}},
 }
 
 

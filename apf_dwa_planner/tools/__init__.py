@@ -19,9 +19,12 @@ The tools layer: everything a user or a developer runs around the planner, but n
   scenes and the exact shortest path the benchmarks measure against.
 * :mod:`~apf_dwa_planner.tools.paramdoc`: ``config/planner.yaml`` and the README's
   parameter table, generated from the parameter schema.
+* :mod:`~apf_dwa_planner.tools.map_publisher`: ``map_publisher``, a map_server map published
+  on ``map`` (for a venv without Nav2's map_server).
 
 The layer imports :mod:`apf_dwa_planner.core`, the one ROS client
-(:mod:`apf_dwa_planner.ros.client`) and the parameter schema of
-:mod:`apf_dwa_planner.ros.parameters`, nothing else of the node; only the demo's ROS side and
-the client import rclpy.
+(:mod:`apf_dwa_planner.ros.client`), the parameter schema of
+:mod:`apf_dwa_planner.ros.parameters` and the map publisher's process
+(:mod:`apf_dwa_planner.ros.map_publisher`), nothing else of the node; only the demo's ROS
+side, the client and the map publisher's process import rclpy.
 """
