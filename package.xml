@@ -26,6 +26,10 @@
   <!-- The demo executable: its pictures and the installed config it looks up. -->
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
+  <!-- launch/planner.launch.py: its imports, and RViz, which it starts with rviz:=true. -->
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>rviz2</exec_depend>
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>

@@ -19,6 +19,8 @@ setup(
         ('share/' + package_name + '/apf_dwa_msgs_notes',
          [path for path in glob('apf_dwa_msgs_notes/*') if os.path.isfile(path)]),
         ('share/' + package_name + '/maps', glob('apf_dwa_planner/tools/data/*')),
+        ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
+        ('share/' + package_name + '/rviz', glob('rviz/*.rviz')),
     ],
     package_data={'apf_dwa_planner.tools': ['data/*.yaml', 'data/*.pgm']},
     install_requires=['setuptools', 'numpy', 'pyyaml'],
