@@ -1,13 +1,16 @@
 """
-Build the package with colcon and start ``planner`` the way ``ros2 run`` finds it.
+Build the package with colcon and start ``planner`` and ``map_publisher`` as ``ros2 run`` would.
 
 The repository is copied into a temporary workspace (so the build leaves nothing in the source
 tree), built with PyPI's colcon without ``--symlink-install``, and the installed tree is checked
-file by file. Then the executable is located through the ament index, as ``ros2 run
-apf_dwa_planner planner`` does, and started with the installed parameter file in the
-environment that ``source install/setup.bash`` would give (set here directly, no shell). A probe
-node waits until the planner answers on its parameter service, checks that the parameters from
-the file arrived, and stops it with SIGINT, as Ctrl-C would.
+file by file (executables, config, notes, maps, the launch file and the RViz config). Then the
+executable is located through the ament index, as ``ros2 run apf_dwa_planner planner`` does,
+and started with the installed parameter file in the environment that ``source
+install/setup.bash`` would give (set here directly, no shell). A probe node waits until the
+planner answers on its parameter service, checks that the parameters from the file arrived,
+and stops it with SIGINT, as Ctrl-C would. ``map_publisher``, found the same way, publishes
+the installed example map (``share/apf_dwa_planner/maps/office.yaml``) to a probe and stops
+on SIGINT.
 """
 
 import math
@@ -22,6 +25,9 @@ import time
 
 from ament_index_python.packages import get_package_prefix
 from ament_index_python.packages import get_package_share_directory
+from apf_dwa_planner.ros.client import PlannerProcess
+from apf_dwa_planner.ros.qos import MAP_QOS
+from nav_msgs.msg import OccupancyGrid
 import pytest
 from rcl_interfaces.srv import GetParameters
 from rcl_interfaces.srv import ListParameters
@@ -33,7 +39,7 @@ import yaml
 
 PACKAGE = 'apf_dwa_planner'
 NODE_NAME = 'apf_dwa_planner'
-EXECUTABLES = ('planner', 'apf-dwa-plan', 'demo')
+EXECUTABLES = ('planner', 'apf-dwa-plan', 'demo', 'map_publisher')
 REPO = Path(__file__).resolve().parents[2]
 
 BUILD_TIMEOUT = 240.0  # s, colcon build of this one package (a few seconds normally)
@@ -157,7 +163,7 @@ def test_colcon_install_layout(workspace):
     assert marker.is_file(), f'ament index marker {marker} missing'
     for path in (share / PACKAGE / 'package.xml', share / PACKAGE / 'config' / 'planner.yaml'):
         assert path.is_file(), f'{path} was not installed'
-    for folder in ('config', 'apf_dwa_msgs_notes'):
+    for folder in ('config', 'apf_dwa_msgs_notes', 'launch', 'rviz'):
         source = sorted(p.name for p in (REPO / folder).iterdir() if p.is_file())
         assert source, f'{folder}/ holds no file in the source tree'
         installed = share / PACKAGE / folder
@@ -172,18 +178,19 @@ def test_colcon_install_layout(workspace):
         assert sorted(p.name for p in folder.iterdir()) == maps, f'{folder} lacks the map'
 
 
-def test_ros2_run_planner_with_params_file(workspace, tmp_path, monkeypatch):
-    """``planner`` found through the ament index starts, loads the YAML and stops on SIGINT."""
-    prefix = workspace / 'install' / PACKAGE
-    site = (prefix / 'lib' / f'python{sys.version_info.major}.{sys.version_info.minor}'
+def _site_packages(prefix):
+    """Return the install prefix's site-packages folder."""
+    return (prefix / 'lib' / f'python{sys.version_info.major}.{sys.version_info.minor}'
             / 'site-packages')
-    params_file = prefix / 'share' / PACKAGE / 'config' / 'planner.yaml'
-    assert params_file.is_file(), f'{params_file} was not installed'
-    expected = _ros_parameters(params_file)
-    assert expected, f'{params_file} sets no parameter of {NODE_NAME}'
 
-    # What `ros2 run apf_dwa_planner planner` does: prefix from the ament index, then the
-    # executable file of that name in <prefix>/lib/<package>.
+
+def _ros2_run_executable(prefix, name, monkeypatch):
+    """
+    Find an executable as ``ros2 run apf_dwa_planner <name>`` does.
+
+    The prefix comes from the ament index (``AMENT_PREFIX_PATH`` set to ``prefix`` alone),
+    then the executable file of that name in ``<prefix>/lib/<package>``.
+    """
     monkeypatch.setenv('AMENT_PREFIX_PATH', str(prefix))
     found_prefix = Path(get_package_prefix(PACKAGE))
     assert found_prefix == prefix
@@ -191,20 +198,34 @@ def test_ros2_run_planner_with_params_file(workspace, tmp_path, monkeypatch):
     candidates = [
         path for path in (found_prefix / 'lib' / PACKAGE).iterdir()
         if path.is_file() and os.access(path, os.X_OK)]
-    matches = [path for path in candidates if path.name == 'planner']
+    matches = [path for path in candidates if path.name == name]
     assert len(matches) == 1, f'executables found: {sorted(p.name for p in candidates)}'
-    executable = matches[0]
+    return matches[0]
 
-    # The environment `source install/setup.bash` gives, without the shell.
+
+def _sourced_env(prefix):
+    """Return what ``source install/setup.bash`` changes in the environment, without a shell."""
+    def prepend(first, variable):
+        rest = os.environ.get(variable, '').split(os.pathsep)
+        return os.pathsep.join([first] + [p for p in rest if p and p != first])
+
+    return {'AMENT_PREFIX_PATH': prepend(str(prefix), 'AMENT_PREFIX_PATH'),
+            'PYTHONPATH': prepend(str(_site_packages(prefix)), 'PYTHONPATH')}
+
+
+def test_ros2_run_planner_with_params_file(workspace, tmp_path, monkeypatch):
+    """``planner`` found through the ament index starts, loads the YAML and stops on SIGINT."""
+    prefix = workspace / 'install' / PACKAGE
+    site = _site_packages(prefix)
+    params_file = prefix / 'share' / PACKAGE / 'config' / 'planner.yaml'
+    assert params_file.is_file(), f'{params_file} was not installed'
+    expected = _ros_parameters(params_file)
+    assert expected, f'{params_file} sets no parameter of {NODE_NAME}'
+
+    executable = _ros2_run_executable(prefix, 'planner', monkeypatch)
     domain_id = random.randint(1, 101)
-    env = dict(os.environ)
-    env['AMENT_PREFIX_PATH'] = os.pathsep.join(
-        [str(prefix)] + [p for p in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep)
-                         if p and p != str(prefix)])
-    env['PYTHONPATH'] = os.pathsep.join(
-        [str(site)] + [p for p in os.environ.get('PYTHONPATH', '').split(os.pathsep) if p])
-    env['ROS_DOMAIN_ID'] = str(domain_id)
-    env['PYTHONUNBUFFERED'] = '1'
+    env = dict(os.environ, **_sourced_env(prefix), ROS_DOMAIN_ID=str(domain_id),
+               PYTHONUNBUFFERED='1')
 
     # The installed copy, not the source tree, is what runs.
     where = subprocess.run(
@@ -248,6 +269,37 @@ def test_ros2_run_planner_with_params_file(workspace, tmp_path, monkeypatch):
         assert 'Traceback' not in stderr + stdout, stderr + stdout
     finally:
         rclpy.shutdown(context=context)
+
+
+def test_ros2_run_map_publisher_with_the_installed_map(workspace, tmp_path, monkeypatch):
+    """``map_publisher`` found as ``ros2 run`` finds it latches the installed office map."""
+    prefix = workspace / 'install' / PACKAGE
+    executable = _ros2_run_executable(prefix, 'map_publisher', monkeypatch)
+    office = prefix / 'share' / PACKAGE / 'maps' / 'office.yaml'
+    domain_id = random.randint(1, 101)
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    try:
+        probe = rclpy.create_node('layout_map_probe', context=context)
+        got = []
+        probe.create_subscription(OccupancyGrid, 'map', got.append, MAP_QOS)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(probe)
+        with PlannerProcess('-p', f'yaml_filename:={office}', domain=domain_id,
+                            workdir=tmp_path, command=[str(executable)],
+                            env=_sourced_env(prefix)) as process:
+            deadline = time.monotonic() + STARTUP_TIMEOUT
+            while not got and process.poll() is None and time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.1)
+            returncode, output = process.stop(signal.SIGINT, SHUTDOWN_TIMEOUT)
+        executor.shutdown()
+    finally:
+        rclpy.shutdown(context=context)
+    assert got, f'no map from {executable} within {STARTUP_TIMEOUT} s:\n{output}'
+    assert returncode == 0 and 'Traceback' not in output, output
+    assert f'from {office} on /map' in output, output
+    msg = got[0]
+    assert msg.header.frame_id == 'map' and (msg.info.width, msg.info.height) == (640, 440)
 
 
 def _wait_for_parameters(probe, executor, process, names, stderr_path):
