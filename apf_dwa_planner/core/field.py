@@ -30,22 +30,26 @@ Box = Tuple[float, float, float, float]
 
 
 class Shortcuts(Protocol):
-    """The shortening's questions: fans of shortcuts, single segments, the final check."""
+    """
+    The shortening's questions: fans of shortcuts, the obstacles near a path, the final check.
+
+    Attributes
+    ----------
+    margin : float
+        The rectangle half-width in m.
+    listed : list of (complex, float)
+        The obstacles (centres and radii in m) that :meth:`keep_near` listed.
+
+    """
 
     margin: float
+    listed: List[Tuple[complex, float]]
 
     def fan(self, anchor: complex, targets: ComplexArray) -> BoolArray:
         """Which shortcuts ``anchor -> targets[k]`` pass the rectangle test (eqs. 7-14)."""
 
     def keep_near(self, points: List[complex], slack: float) -> None:
         """List the obstacles within ``slack`` of the bounding box of ``points``."""
-
-    def local(self, points: List[complex]) -> List[Tuple[complex, float]]:
-        """Return the listed obstacles (centre, radius) that can touch the box of ``points``."""
-
-    def clear(self, a: complex, b: complex,
-              near: Optional[List[Tuple[complex, float]]] = None) -> bool:
-        """Whether ``b`` keeps the margin and ``a -> b`` passes the test, ties refused."""
 
     def verify(self, path: FloatArray) -> bool:
         """Whether every segment of ``path``, shape (N, 2), passes the contract's test."""

@@ -385,7 +385,7 @@ class DiscShortcuts:
         self.centres = obstacles[:, 0] + 1j * obstacles[:, 1]
         self.radii = obstacles[:, 2]
         self.margin = margin
-        self.listed: List = []
+        self.listed: List[Tuple[complex, float]] = []
 
     def fan(self, anchor: complex, targets: ComplexArray) -> BoolArray:
         """
@@ -426,31 +426,6 @@ class DiscShortcuts:
                 & (self.centres.imag + self.radii + slack >= low.imag)
                 & (self.centres.imag - self.radii - slack <= high.imag))
         self.listed = list(zip(self.centres[near].tolist(), self.radii[near].tolist()))
-
-    def local(self, points: List[complex]) -> List:
-        """Return the listed obstacles that can touch the bounding box of ``points``."""
-        margin = self.margin
-        low_x = min(p.real for p in points) - margin
-        high_x = max(p.real for p in points) + margin
-        low_y = min(p.imag for p in points) - margin
-        high_y = max(p.imag for p in points) + margin
-        return [(c, r) for c, r in self.listed
-                if low_x - r <= c.real <= high_x + r and low_y - r <= c.imag <= high_y + r]
-
-    def clear(self, a: complex, b: complex, near: Optional[List] = None) -> bool:
-        """
-        Whether ``b`` keeps the margin and ``a -> b`` passes the rectangle test.
-
-        For the taut path's new vertices: a pass within :data:`~geometry.TIE` of a tie is
-        refused, so that the array test of the contract passes them too. ``near`` (the
-        obstacles that can touch the segment, from :meth:`local`) defaults to the listed ones.
-        """
-        margin = self.margin
-        near = self.listed if near is None else near
-        for centre, radius in near:
-            if abs(b - centre) - radius < margin:
-                return False
-        return segment_gap(a, b, near, margin) > TIE
 
     def verify(self, path: FloatArray) -> bool:
         """Whether every segment of ``path`` passes the array test of the path's contract."""

@@ -262,7 +262,8 @@ def plan(start: ArrayLike, goal: ArrayLike, obstacles: ArrayLike = (),
     iterations = len(raw) - 1
     try:
         optimized = shorten_path(raw, field, config.safety_margin, config.shortening,
-                                 deadline=deadline)
+                                 deadline=deadline, bounds=config.bounds,
+                                 spans=[(e.start_index, e.end_index) for e in escapes])
     except DeadlineExceeded:
         return _failure(PlanStatus.TIMEOUT,
                         f'planning exceeded timeout = {config.timeout:g} s while shortening '

@@ -10,7 +10,8 @@ Modes
 -----
 ``'paper'``
     The greedy pass of Fig. 6: from the anchor ``T_i`` try ``T_{i+2}, T_{i+3}, ...`` and stop
-    at the first rejected shortcut ``L_{i,k+1}``; ``T_k`` becomes the next anchor.
+    at the first rejected shortcut ``L_{i,k+1}``; ``T_k`` becomes the next anchor. It works
+    on the raw path as it is.
 ``'farthest'``
     From the anchor jump to the farthest point whose shortcut is accepted, even when some
     nearer shortcut is rejected. Both passes are greedy and neither is always the shorter.
@@ -19,28 +20,36 @@ Modes
     any subsequence can do, found by A* (exact; it tests only the shortcuts that could lie on
     a shortest route, so a long raw path costs little more than a short one).
 ``'taut'``
-    Beyond the paper: the ``'optimal'`` path pulled taut. Its vertices may leave the raw
-    points: each is moved towards the straight line between its neighbours as far as both
-    segments pass the rectangle test (halving the move until they do), a vertex whose
-    neighbours see each other is dropped, and a vertex that turns by more than
-    :data:`SPLIT_TURN` is split in two on its segments, so the path wraps the obstacles
-    inflated by the margin like a string. It keeps the homotopy of the ``'optimal'`` path.
-    The vertices of the other modes are raw points; those of ``'taut'`` need not be.
+    Beyond the paper: the ``'farthest'`` path pulled tight like a string round the obstacles
+    inflated by the margin (:mod:`~apf_dwa_planner.core.taut`: tangents and circumscribed
+    arcs, built directly), so its vertices leave the raw points. It keeps the way round of
+    the ``'farthest'`` path and is never longer than it; the contract's own test has the
+    last word, and where the construction does not settle the ``'farthest'`` path is
+    returned.
+
+Before ``'farthest'``, ``'optimal'`` and ``'taut'`` shorten, each escape's pocket is cut off
+(:func:`drop_pockets`): the stretch of the raw path from a point before the local minimum to
+a point of the escape is replaced by the clear link between them that saves the most
+(``optimal`` would find that link anyway; the greedy ``farthest`` pass need not). The raw
+path itself is not changed: it stays what the walk did.
 """
 
 from __future__ import annotations
 
 import heapq
-import math
 import time
-from typing import List, Optional, Union
+from typing import List, Optional, Sequence, Tuple, Union
 
 from apf_dwa_planner.core.config import SHORTENING_MODES
 from apf_dwa_planner.core.field import as_field
+from apf_dwa_planner.core.field import Box
 from apf_dwa_planner.core.field import Field
 from apf_dwa_planner.core.field import Shortcuts
 from apf_dwa_planner.core.geometry import ComplexArray
 from apf_dwa_planner.core.geometry import FloatArray
+from apf_dwa_planner.core.geometry import in_bounds
+from apf_dwa_planner.core.geometry import path_length
+from apf_dwa_planner.core.taut import taut_path
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -54,12 +63,6 @@ TIE_TOLERANCE = 1e-12
 
 INDEX_MODES = tuple(m for m in SHORTENING_MODES if m != 'taut')
 """The modes whose vertices are raw points (:func:`shortcut_indices` accepts these)."""
-
-SPLIT_TURN = math.radians(6.0)
-"""A vertex of the taut path that turns by more than this is split in two."""
-
-_TAUT_SWEEPS = 200
-_TAUT_TOLERANCE = 1e-6
 
 
 class DeadlineExceeded(Exception):
@@ -206,78 +209,70 @@ def shortcut_indices(path: FloatArray, obstacles: Obstacles, safety_margin: floa
     return indices
 
 
-def _closest_on_segment(p: complex, a: complex, c: complex) -> complex:
-    delta = c - a
-    length2 = delta.real * delta.real + delta.imag * delta.imag
-    if length2 <= 0.0:
-        return a
-    t = ((p - a) * delta.conjugate()).real / length2
-    return a + delta * min(1.0, max(0.0, t))
+def drop_pockets(points: ComplexArray, spans: Sequence[Tuple[int, int]], discs: Shortcuts,
+                 deadline: Optional[float] = None) -> List[int]:
+    """
+    Return the raw points kept once every escape's pocket is cut off.
 
+    For an escape that began at the local minimum ``s`` and handed back to APF at ``t``,
+    the link ``T_i -> T_j`` from a point of the walk before the minimum (``i <= s``, after
+    the previous escape) to a point of the escape (``s < j <= t``) that passes the
+    rectangle test and saves the most length replaces the stretch between them: the raw
+    path's visit to the pocket where APF got stuck. The points before the minimum are tried
+    at doubling distances back from it (``s - 1, s - 2, s - 4, ...`` and the first point
+    after the previous escape), each against every point of the escape at once; escapes
+    are cut from the last to the first.
 
-def _turn(a: complex, b: complex, c: complex) -> float:
-    first, second = b - a, c - b
-    if first == 0 or second == 0:
-        return 0.0
-    return abs(math.atan2((second * first.conjugate()).imag, (second * first.conjugate()).real))
+    Parameters
+    ----------
+    points : ndarray of complex, shape (N,)
+        The raw path in m.
+    spans : sequence of (int, int)
+        ``(start_index, end_index)`` of every escape (:class:`~apf_dwa_planner.core.
+        result.Escape`), in order.
+    discs : Shortcuts
+        The obstacles' shortcut tester.
+    deadline : float, optional
+        As for :func:`shorten_path`.
 
+    Returns
+    -------
+    list of int
+        Increasing indices of the points kept, the first and the last among them.
 
-def _pull_taut(vertices: List[complex], discs: Shortcuts, deadline: Optional[float]
-               ) -> List[complex]:
-    """Pull a clear polyline taut (see ``'taut'`` in the module docstring)."""
-    v = list(vertices)
-    length = sum(abs(v[k + 1] - v[k]) for k in range(len(v) - 1))
-    tolerance = _TAUT_TOLERANCE * max(length, 1e-9)
-    discs.keep_near(v, discs.margin)
-    for _ in range(_TAUT_SWEEPS):
+    """
+    n = len(points)
+    keep = np.ones(n, dtype=bool)
+    arc = np.concatenate([[0.0], np.cumsum(np.abs(np.diff(points)))])
+    ends = [0] + [min(max(t, 0), n - 1) for _, t in spans]
+    for (s, t), begin in reversed(list(zip(spans, ends))):
         _check(deadline)
-        gained = 0.0
-        k = 1
-        while k < len(v) - 1:
-            a, b, c = v[k - 1], v[k], v[k + 1]
-            before = abs(b - a) + abs(c - b)
-            near = discs.local([a, b, c])        # every move stays in this triangle
-            if discs.clear(a, c, near):
-                gained += before - abs(c - a)
-                del v[k]
-                continue
-            target = _closest_on_segment(b, a, c)
-            share = 1.0
-            for _ in range(12):
-                moved = b + (target - b) * share
-                after = abs(moved - a) + abs(c - moved)
-                if after < before and discs.clear(a, moved, near) \
-                        and discs.clear(c, moved, near):
-                    v[k] = moved
-                    gained += before - after
-                    break
-                share *= 0.5
-            k += 1
-        if gained > tolerance:
+        s, t = min(max(s, 0), n - 1), min(max(t, 0), n - 1)
+        if t <= s + 1 or s <= begin:
             continue
-        split = False
-        k = 1
-        while k < len(v) - 1:
-            a, b, c = v[k - 1], v[k], v[k + 1]
-            if _turn(a, b, c) > SPLIT_TURN:
-                cut = min(abs(b - a), abs(c - b)) / 3.0
-                first = b + (a - b) * (cut / abs(b - a))
-                second = b + (c - b) * (cut / abs(c - b))
-                near = discs.local([a, b, c])
-                if (discs.clear(first, second, near) and discs.clear(a, first, near)
-                        and discs.clear(c, second, near)):
-                    v[k:k + 1] = [first, second]
-                    split = True
-                    k += 2
-                    continue
-            k += 1
-        if not split:
-            break
-    return v
+        targets = points[s + 1:t + 1]
+        best, cut = 0.0, None
+        backs, back = [], 1
+        while back < s - begin:
+            backs.append(back)
+            back *= 2
+        for i in [s - b for b in backs] + [begin]:
+            clear = discs.fan(points[i], targets)
+            if clear.any():
+                saving = np.where(clear, arc[s + 1:t + 1] - arc[i] - np.abs(targets - points[i]),
+                                  -np.inf)
+                j = int(np.argmax(saving))
+                if saving[j] > best:
+                    best, cut = float(saving[j]), (i, s + 1 + j)
+        if cut is not None:
+            keep[cut[0] + 1:cut[1]] = False
+    return np.flatnonzero(keep).tolist()
 
 
 def shorten_path(path: FloatArray, obstacles: Obstacles, safety_margin: float,
-                 mode: str = 'paper', deadline: Optional[float] = None) -> FloatArray:
+                 mode: str = 'paper', deadline: Optional[float] = None,
+                 spans: Sequence[Tuple[int, int]] = (),
+                 bounds: Optional[Box] = None) -> FloatArray:
     """
     Shorten a path by connecting its points with accepted shortcuts (Section IV).
 
@@ -293,6 +288,11 @@ def shorten_path(path: FloatArray, obstacles: Obstacles, safety_margin: float,
         Shortening strategy.
     deadline : float, optional
         :func:`time.perf_counter` value after which to stop with :class:`DeadlineExceeded`.
+    spans : sequence of (int, int)
+        The escapes' ``(start_index, end_index)``: every mode but ``'paper'`` first cuts
+        their pockets off (:func:`drop_pockets`).
+    bounds : tuple of float, optional
+        ``world_bounds`` ``(xmin, ymin, xmax, ymax)``: the taut path's vertices stay inside.
 
     Returns
     -------
@@ -305,14 +305,31 @@ def shorten_path(path: FloatArray, obstacles: Obstacles, safety_margin: float,
         raise ValueError(f'shortening must be one of {", ".join(SHORTENING_MODES)}, '
                          f'got {mode!r}')
     path = np.asarray(path, dtype=np.float64).reshape(-1, 2)
-    if mode != 'taut':
+    if len(path) <= 2:
+        return path.copy()
+    if mode == 'paper':
         return path[shortcut_indices(path, obstacles, safety_margin, mode, deadline)]
-    kept = path[shortcut_indices(path, obstacles, safety_margin, 'optimal', deadline)]
-    if len(kept) <= 2:
-        return kept
-    discs = as_field(obstacles).shortcut_tester(safety_margin)
-    taut = _pull_taut((kept[:, 0] + 1j * kept[:, 1]).tolist(), discs, deadline)
+    field = as_field(obstacles)
+    discs = field.shortcut_tester(safety_margin)
+    points = path[:, 0] + 1j * path[:, 1]
+    kept = path[drop_pockets(points, spans, discs, deadline)] if spans else path
+    seed = kept[shortcut_indices(kept, field, safety_margin,
+                                 'farthest' if mode == 'taut' else mode, deadline)]
+    if mode != 'taut' or len(seed) <= 2:
+        return seed
+    _check(deadline)
+    vertices = (seed[:, 0] + 1j * seed[:, 1]).tolist()
+    discs.keep_near(vertices, safety_margin)
+    taut = taut_path(vertices, discs.listed, safety_margin)
+    _check(deadline)
+    if taut is None:
+        return seed
     out = np.array([[p.real, p.imag] for p in taut])
     out[0], out[-1] = path[0], path[-1]
-    # The contract's own test has the last word (the pull avoids ties within TIE).
-    return out if discs.verify(out) else kept
+    # The contract's own test has the last word.
+    inside = bounds is None or bool(in_bounds(out, bounds).all())
+    if (inside and path_length(out) <= path_length(seed)
+            and bool((field.global_clearance(out[1:-1]) >= safety_margin).all())
+            and discs.verify(out)):
+        return out
+    return seed

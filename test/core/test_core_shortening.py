@@ -270,7 +270,7 @@ def tangent_arc_length(distance, radius):
 @pytest.mark.parametrize('clearance', [0.05, 0.3, 1.0])
 def test_taut_wraps_a_disc_like_a_string(clearance):
     """
-    Round one disc the taut path is within 0.5 % of the tangent-arc-tangent optimum.
+    Round one disc the taut path is within 0.1 % of the tangent-arc-tangent optimum.
 
     It cannot be shorter than the exact optimum with the margin, and each of its segments
     and vertices keeps the margin (with the independent rectangle distance).
@@ -280,7 +280,7 @@ def test_taut_wraps_a_disc_like_a_string(clearance):
     path = around_a_disc(40, r, MARGIN, clearance)
     taut = shorten_path(path, obstacles, MARGIN, 'taut')
     best = tangent_arc_length(3.0, r + MARGIN)
-    assert best - 1e-9 <= length(taut) <= 1.005 * best
+    assert best - 1e-9 <= length(taut) <= 1.001 * best
     optimal = path[shortcut_indices(path, obstacles, MARGIN, 'optimal')]
     assert length(taut) <= length(optimal) + 1e-12
     np.testing.assert_array_equal(taut[[0, -1]], path[[0, -1]])
@@ -292,7 +292,7 @@ def test_taut_wraps_a_disc_like_a_string(clearance):
 @settings(max_examples=60, deadline=None)
 @given(seed=st.integers(0, 10 ** 6))
 def test_taut_properties(seed):
-    """Random clear paths: taut keeps the ends, is no longer than optimal, and stays clear."""
+    """Random clear paths: taut keeps the ends, is no longer than its seed, and stays clear."""
     rng = np.random.default_rng(seed)
     path, obstacles = random_case(rng, int(rng.integers(3, 30)), int(rng.integers(0, 8)))
     # Keep only obstacles the path clears, so that its own steps are accepted.
@@ -301,11 +301,39 @@ def test_taut_properties(seed):
             and np.min(np.hypot(path[:, 0] - x, path[:, 1] - y)) >= r + MARGIN]
     obstacles = obstacles[keep]
     taut = shorten_path(path, obstacles, MARGIN, 'taut')
-    optimal = shorten_path(path, obstacles, MARGIN, 'optimal')
+    seed = shorten_path(path, obstacles, MARGIN, 'farthest')
     np.testing.assert_array_equal(taut[[0, -1]], path[[0, -1]])
-    assert length(taut) <= length(optimal) + 1e-9
+    assert length(taut) <= length(seed) + 1e-9
     for a, b in zip(taut[:-1], taut[1:]):
         for x, y, r in obstacles:
             assert rect_distance((x, y), a, b, MARGIN) >= r - 1e-12
     for x, y, r in obstacles:
         assert np.all(np.hypot(taut[:, 0] - x, taut[:, 1] - y) >= r + MARGIN - 1e-12)
+
+
+@pytest.mark.parametrize('obstacles, start, goal', [
+    ([(0.0, 0.0, 0.5), (0.6, 0.3, 0.5)], (-3.0, 0.2), (3.5, 0.2)),       # two overlapping
+    ([(0.0, 0.0, 0.5), (1.25, 0.0, 0.5), (2.5, 0.0, 0.5)], (-2.5, 0.0), (5.0, 0.0)),
+    ([(0.0, 0.0, 0.8), (2.5, 1.2, 0.4), (4.5, -0.5, 0.6)], (-3.0, 0.0), (7.0, 0.5)),
+])
+def test_taut_is_the_exact_optimum_in_its_way_round(obstacles, start, goal):
+    """
+    A path hugging discs pulled taut comes within 0.1 % of the exact shortest path.
+
+    The raw path is the exact optimum of the reference solver (tangents and arcs), offset a
+    little outwards and sampled in steps of 0.1 m: its way round is the optimum's, so the
+    taut path must come back to the optimum's length (less is impossible).
+    """
+    from apf_dwa_planner.tools.reference import shortest_path
+    obstacles = np.array(obstacles)
+    best = shortest_path(start, goal, obstacles, clearance=MARGIN)
+    loose = shortest_path(start, goal, obstacles, clearance=MARGIN + 0.08)
+    points = np.asarray(loose.path)
+    pieces = [np.linspace(a, b, max(2, int(math.ceil(math.dist(a, b) / 0.1)) + 1))[:-1]
+              for a, b in zip(points[:-1], points[1:])]
+    path = np.vstack(pieces + [points[-1:]])
+    taut = shorten_path(path, obstacles, MARGIN, 'taut')
+    assert best.length - 1e-9 <= length(taut) <= 1.001 * best.length
+    for a, b in zip(taut[:-1], taut[1:]):
+        for x, y, r in obstacles:
+            assert rect_distance((x, y), a, b, MARGIN) >= r - 1e-12

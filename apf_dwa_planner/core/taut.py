@@ -1,0 +1,345 @@
+"""
+The taut path round inflated discs, built from tangents (the ``'taut'`` shortening).
+
+A path that keeps ``safety_margin`` from circular obstacles is shortest, in its homotopy
+class, when it consists of straight segments tangent to the obstacles inflated by the margin
+and of arcs of those inflated circles (the string pulled tight). :func:`taut_path` builds it
+directly: from a clear polyline it reads which inflated disc each bend wraps and in which
+sense, then computes the tangents between consecutive discs in closed form, drops a disc the
+string no longer touches, adds a disc a tangent would cut through, and repeats until no
+tangent cuts a disc. The arcs are written as polylines circumscribed about the circles, so
+every segment keeps the margin: a segment tangent to the circle of radius ``R`` touches it,
+and the vertices lie at ``R / cos(delta / 2)`` for arcs split into pieces of at most
+:data:`ARC_STEP`, which lengthens an arc by at most ``tan(delta/2) / (delta/2)`` (0.03 %).
+
+Points and centres are complex numbers ``x + 1j * y`` in m. The inflated radius is ``r +
+margin`` plus :data:`CLEARANCE_SLACK`, so that the result keeps the margin by more than the
+contract's ties (:data:`~apf_dwa_planner.core.geometry.TIE`).
+"""
+
+from __future__ import annotations
+
+import cmath
+import math
+from typing import Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+import numpy.typing as npt
+
+ARC_STEP = math.radians(6.0)
+"""Largest turn in rad of one piece of an arc."""
+
+CLEARANCE_SLACK = 1e-7
+"""Extra clearance in m that every tangent keeps beyond the margin."""
+
+MAX_ROUNDS = 200
+"""Largest number of repairs (a disc added or dropped) before giving up."""
+
+Anchor = Tuple[complex, float, int, int]
+"""A point the string passes: (centre, inflated radius, sense, disc index); a point has
+radius 0, sense 0 and index -1 (the start) or -2 (the goal); a disc sense +1 when the string
+goes round it counter-clockwise (the disc on its left), -1 clockwise."""
+
+Cut = Tuple[float, int, int]
+"""A disc that cuts the string: (depth in m, insertion position, disc index)."""
+
+
+class DiscIndex:
+    """
+    The inflated discs in buckets of a square grid, for the discs near a segment.
+
+    Parameters
+    ----------
+    centres : ndarray of complex, shape (D,)
+        Centres in m.
+    radii : ndarray, shape (D,)
+        Inflated radii in m.
+
+    """
+
+    SMALL = 64
+    """Up to this many discs every question looks at all of them."""
+
+    def __init__(self, centres: npt.NDArray[np.complex128], radii: npt.NDArray[np.float64]
+                 ) -> None:
+        self.centres = centres
+        self.radii = radii
+        self.reach = float(radii.max()) if len(radii) else 0.0
+        self.all = np.arange(len(radii))
+        self.buckets: Dict[Tuple[int, int], npt.NDArray[np.intp]] = {}
+        self.size = max(2.0 * self.reach, 1e-9)
+        if len(radii) > self.SMALL:
+            keys = np.floor(np.stack([centres.real, centres.imag]) / self.size).astype(np.int64)
+            order = np.lexsort(keys[::-1])
+            keys = keys[:, order]
+            cuts = np.flatnonzero(np.any(np.diff(keys, axis=1) != 0, axis=0)) + 1
+            for part in np.split(order, cuts):
+                first = part[0]
+                self.buckets[(int(np.floor(centres[first].real / self.size)),
+                              int(np.floor(centres[first].imag / self.size)))] = part
+
+    def near(self, points: Sequence[complex]) -> npt.NDArray[np.intp]:
+        """Return the indices of the discs that may touch the bounding box of ``points``."""
+        if not self.buckets:
+            return self.all
+        size, reach = self.size, self.reach
+        x0 = math.floor((min(p.real for p in points) - reach) / size)
+        x1 = math.floor((max(p.real for p in points) + reach) / size)
+        y0 = math.floor((min(p.imag for p in points) - reach) / size)
+        y1 = math.floor((max(p.imag for p in points) + reach) / size)
+        if (x1 - x0 + 1) * (y1 - y0 + 1) > len(self.buckets):
+            found = [part for (x, y), part in self.buckets.items()
+                     if x0 <= x <= x1 and y0 <= y <= y1]
+        else:
+            found = [self.buckets[key] for key in
+                     ((x, y) for x in range(x0, x1 + 1) for y in range(y0, y1 + 1))
+                     if key in self.buckets]
+        return np.concatenate(found) if found else self.all[:0]
+
+    def deepest(self, points: Sequence[complex], skip: Tuple[int, ...]
+                ) -> Optional[Tuple[float, int]]:
+        """
+        Return the depth (m) and index of the disc that cuts a polyline deepest, or None.
+
+        Parameters
+        ----------
+        points : sequence of complex
+            The polyline's vertices (two for a segment).
+        skip : tuple of int
+            Discs not to consider (those the polyline is tangent to).
+
+        """
+        near = self.near(points)
+        if len(near) == 0:
+            return None
+        centres = self.centres[near]
+        gap = np.full(len(near), np.inf)
+        for a, b in zip(points, points[1:]):
+            np.minimum(gap, _distances(a, b, centres), out=gap)
+        depth = self.radii[near] - gap - 1e-12
+        for index in skip:
+            depth[near == index] = -1.0
+        k = int(np.argmax(depth))
+        return (float(depth[k]), int(near[k])) if depth[k] > 0.0 else None
+
+
+def tangent(a: Anchor, b: Anchor) -> Optional[Tuple[complex, complex]]:
+    """
+    Return the points where the string leaves ``a`` and reaches ``b`` on their common tangent.
+
+    With ``u`` the direction of the tangent, the string leaves ``a`` at ``c_a - s_a R_a i u``
+    and reaches ``b`` at ``c_b - s_b R_b i u`` (the centre of a disc taken with sense +1
+    lies to the left of the direction of travel). The normal ``n = i u`` then satisfies
+    ``(c_b - c_a) . n = s_b R_b - s_a R_a``, a cosine that fixes ``n`` up to one sign, and
+    that sign is the one that makes the string run forwards along ``u``.
+
+    Parameters
+    ----------
+    a, b : Anchor
+        The two anchors.
+
+    Returns
+    -------
+    (complex, complex) or None
+        Departure and arrival points, ``None`` when no such tangent exists (discs that
+        overlap too much for a crossing tangent, or a point inside a disc).
+
+    """
+    ca, ra, sa, _ = a
+    cb, rb, sb, _ = b
+    d = cb - ca
+    dist = abs(d)
+    k = sb * rb - sa * ra
+    if dist < abs(k) or dist == 0.0:
+        return None
+    base = cmath.phase(d)
+    beta = math.acos(max(-1.0, min(1.0, k / dist)))
+    for sign in (1.0, -1.0):
+        n = cmath.rect(1.0, base + sign * beta)
+        u = -1j * n
+        start = ca - sa * ra * n
+        end = cb - sb * rb * n
+        if ((end - start) * u.conjugate()).real >= 0.0:
+            return start, end
+    return None
+
+
+def _turn(incoming: complex, outgoing: complex) -> float:
+    """Signed angle in rad from one direction to the next, in (-pi, pi]."""
+    return cmath.phase(outgoing * incoming.conjugate())
+
+
+def _distances(a: complex, b: complex, centres: npt.NDArray[np.complex128]
+               ) -> npt.NDArray[np.float64]:
+    """Distance in m from every centre to the segment ``a -> b``."""
+    delta = b - a
+    length2 = delta.real * delta.real + delta.imag * delta.imag
+    if length2 == 0.0:
+        return np.abs(centres - a)
+    t = np.clip(((centres - a) * delta.conjugate()).real / length2, 0.0, 1.0)
+    return np.abs(centres - (a + t * delta))
+
+
+def _disc(index: DiscIndex, i: int, sense: int) -> Anchor:
+    return (complex(index.centres[i]), float(index.radii[i]), sense, i)
+
+
+def _seed_anchors(vertices: Sequence[complex], index: DiscIndex) -> List[Anchor]:
+    """
+    Read the anchors of a clear polyline: what each bend wraps, and in which sense.
+
+    A bend ``v_k`` wraps the inflated disc that cuts the shortcut ``v_{k-1} -> v_{k+1}``
+    deepest: the legs of the bend keep clear of it, so it pokes into the bend's triangle
+    from the shortcut and the string goes round it in the sense of the bend. A bend whose
+    shortcut no disc cuts wraps nothing and is dropped.
+    """
+    anchors: List[Anchor] = [(vertices[0], 0.0, 0, -1)]
+    for k in range(1, len(vertices) - 1):
+        before, here, after = vertices[k - 1], vertices[k], vertices[k + 1]
+        turn = _turn(here - before, after - here)
+        cut = index.deepest((before, after), ()) if turn != 0.0 else None
+        if cut is not None and anchors[-1][3] != cut[1]:
+            anchors.append(_disc(index, cut[1], 1 if turn > 0.0 else -1))
+    anchors.append((vertices[-1], 0.0, 0, -2))
+    return anchors
+
+
+def _seed_side(vertices: Sequence[complex], centre: complex) -> int:
+    """Sense in which the seed polyline passes ``centre``: +1 when it lies on its left."""
+    best, side = math.inf, 1
+    for a, b in zip(vertices, vertices[1:]):
+        gap = float(_distances(a, b, np.array([centre]))[0])
+        if gap < best:
+            best, side = gap, 1 if ((centre - a) * (b - a).conjugate()).imag > 0.0 else -1
+    return side
+
+
+def _legs(anchors: List[Anchor]) -> Optional[List[Tuple[complex, complex]]]:
+    legs = []
+    for a, b in zip(anchors, anchors[1:]):
+        leg = tangent(a, b)
+        if leg is None:
+            return None
+        legs.append(leg)
+    return legs
+
+
+def _arc(anchor: Anchor, arrive: complex, leave: complex) -> List[complex]:
+    """Vertices of the circumscribed polyline from ``arrive`` to ``leave`` round ``anchor``."""
+    centre, radius, sense, _ = anchor
+    a0 = cmath.phase(arrive - centre)
+    sweep = (sense * (cmath.phase(leave - centre) - a0)) % (2.0 * math.pi)
+    if sweep < 1e-12:
+        return [arrive]
+    pieces = max(1, math.ceil(sweep / ARC_STEP))
+    delta = sweep / pieces
+    out = radius / math.cos(0.5 * delta)
+    return [centre + cmath.rect(out, a0 + sense * (j + 0.5) * delta) for j in range(pieces)]
+
+
+def taut_path(vertices: Sequence[complex], discs: Sequence[Tuple[complex, float]],
+              margin: float) -> Optional[List[complex]]:
+    """
+    Pull a clear polyline tight round the discs it bends round (see the module docstring).
+
+    Every round drops the discs the string no longer bends round in their sense, or else
+    looks, for every tangent and every arc, for the disc that cuts it deepest: on a tangent in
+    the sense in which the seed passes it (a disc that overlaps a neighbour in the sense of
+    that neighbour: the two are wrapped together), on an arc in the arc's sense; the disc
+    that cuts deepest of all is added, one a round. A tangent or arc between the same
+    anchors is tested once.
+
+    Parameters
+    ----------
+    vertices : sequence of complex
+        A polyline from start to goal (m) whose segments keep ``margin`` from the discs.
+    discs : sequence of (complex, float)
+        Obstacles that matter: centres and radii in m (not inflated).
+    margin : float
+        ``safety_margin`` in m.
+
+    Returns
+    -------
+    list of complex or None
+        The vertices of the taut path, first and last those of ``vertices``; ``None`` when
+        the construction does not settle (the caller keeps what it had). The caller checks
+        the result with the contract's own test.
+
+    """
+    if len(vertices) <= 2:
+        return list(vertices)
+    centres = np.array([c for c, _ in discs], dtype=np.complex128)
+    radii = np.array([r for _, r in discs], dtype=np.float64) + margin
+    # The slack, where the start and the goal leave room for it (the goal may lie on the
+    # margin itself).
+    room = np.minimum(np.abs(centres - vertices[0]), np.abs(centres - vertices[-1])) - radii
+    radii += np.clip(room, 0.0, CLEARANCE_SLACK)
+    index = DiscIndex(centres, radii)
+    anchors = _seed_anchors(vertices, index)
+    tested: Dict[Tuple[Tuple[int, int], ...], Optional[Tuple[float, int]]] = {}
+    for _ in range(MAX_ROUNDS):
+        legs = _legs(anchors)
+        if legs is None:
+            return None
+        slack = [k for k in range(1, len(anchors) - 1)
+                 if anchors[k][2] * _turn(legs[k - 1][1] - legs[k - 1][0],
+                                          legs[k][1] - legs[k][0]) < -1e-12]
+        if slack:
+            for k in reversed(slack):
+                del anchors[k]
+            continue
+        cut = _deepest_cut(anchors, legs, index, tested)
+        if cut is None:
+            out = [vertices[0]]
+            for k in range(1, len(anchors) - 1):
+                out.extend(_arc(anchors[k], legs[k - 1][1], legs[k][0]))
+            out.append(vertices[-1])
+            return out
+        position, disc, sense = cut
+        if sense == 0:
+            sense = _seed_side(vertices, complex(centres[disc]))
+            for neighbour in (anchors[position - 1], anchors[position]):
+                if neighbour[2] and abs(neighbour[0] - centres[disc]) < (
+                        neighbour[1] + radii[disc]):
+                    sense = neighbour[2]          # overlapping discs: wrapped together
+                    break
+        anchors.insert(position, _disc(index, disc, sense))
+    return None
+
+
+def _deepest_cut(anchors: List[Anchor], legs: List[Tuple[complex, complex]],
+                 index: DiscIndex,
+                 tested: Dict[Tuple[Tuple[int, int], ...], Optional[Tuple[float, int]]]
+                 ) -> Optional[Tuple[int, int, int]]:
+    """
+    Return the disc that cuts a tangent or an arc deepest: (position, disc index, sense).
+
+    The sense is 0 for a tangent (to be decided by the caller) and the arc's for an arc;
+    ``None`` when nothing is cut.
+    """
+    best: Optional[Tuple[float, int, int, int]] = None
+    keys = [(a[3], a[2]) for a in anchors]
+    key: Tuple[Tuple[int, int], ...]
+    for k, (a, b) in enumerate(legs):
+        key = (keys[k], keys[k + 1])
+        if key not in tested:
+            tested[key] = index.deepest((a, b), (anchors[k][3], anchors[k + 1][3]))
+        hit = tested[key]
+        if hit is not None and (best is None or hit[0] > best[0]):
+            best = (hit[0], k + 1, hit[1], 0)
+    for k in range(1, len(anchors) - 1):
+        key = (keys[k - 1], keys[k], keys[k + 1])
+        arrive, leave = legs[k - 1][1], legs[k][0]
+        if key not in tested:
+            tested[key] = index.deepest([arrive] + _arc(anchors[k], arrive, leave) + [leave],
+                                        (anchors[k][3],))
+        hit = tested[key]
+        if hit is not None and (best is None or hit[0] > best[0]):
+            # A disc over the arc: wrapped in the same sense, before or after this one.
+            centre, _, sense, _ = anchors[k]
+            start = cmath.phase(arrive - centre)
+            sweep = (sense * (cmath.phase(leave - centre) - start)) % (2.0 * math.pi)
+            where = (sense * (cmath.phase(index.centres[hit[1]] - centre) - start)) \
+                % (2.0 * math.pi)
+            best = (hit[0], k if where < 0.5 * sweep else k + 1, hit[1], sense)
+    return None if best is None else best[1:]
