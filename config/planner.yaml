@@ -27,7 +27,8 @@ apf_dwa_planner:
     # The robot steps straight onto the goal from within this distance; must be >= step_size
     # [m]. double: 0.0001 to 100 m
     goal_tolerance: 0.1
-    # Largest number of planning steps before NO_VALID_PATH. integer: 1 to 10000000
+    # Largest number of planning steps computed (APF steps, look-aheads and escape steps)
+    # before NO_VALID_PATH. integer: 1 to 10000000
     max_iterations: 10000
     # Wall-clock budget of one plan before TIMEOUT [s]. double: 0.0001 to 3600 s
     timeout: 1.0

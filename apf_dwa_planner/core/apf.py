@@ -172,7 +172,8 @@ class ApfWalker:
         points : list of complex
             The steps taken (the goal last when it arrived).
         stop : Stop
-            ``ARRIVED``, ``LIMIT`` (``limit`` steps taken) or the local-minimum reason.
+            ``ARRIVED``, ``LIMIT`` (``limit`` steps taken, or ``max_iterations`` spent) or
+            the local-minimum reason.
 
         """
         goal, step, margin = self.goal, self.step, self.margin
@@ -180,7 +181,10 @@ class ApfWalker:
         k_rep, inv_rho_0 = self.k_rep, self.inv_rho_0
         bounds, skin, tolerance = self.bounds, field.skin, self.tolerance
         points: List[complex] = []
-        recent = self.path.points[-self.window:]
+        path = self.path
+        limit = min(limit, path.budget)         # max_iterations may end this run first
+        spent = 0
+        recent = path.points[-self.window:]
         window, half = self.window, self.half_step
         field.update(q, step)
         force = (attractive_force_at(q - goal, k_att, d_0)
@@ -189,9 +193,11 @@ class ApfWalker:
             dist = abs(q - goal)
             if dist <= tolerance and self.segment_clear(q, goal):
                 points.append(goal)
+                path.spend(n + 1 - spent)
                 return points, Stop.ARRIVED
             size = abs(force)
             if size < ZERO_FORCE:
+                path.spend(n - spent)
                 return self._stopped(points, q, dist, Stop.ZERO_FORCE)
             direction = force / size
             new = q + step * direction
@@ -211,12 +217,14 @@ class ApfWalker:
                                            and bounds[1] <= new.imag <= bounds[3]):
                 slid = self._slide(q, new)
                 if slid is None:
+                    path.spend(n + 1 - spent)
                     return self._stopped(points, q, dist, Stop.BLOCKED)
                 new = slid
                 clearance, repulsion = field.probe(new, k_rep, inv_rho_0)
                 ahead = attractive_force_at(new - goal, k_att, d_0) + repulsion
             if clearance < margin + step and (clearance < margin + TIE or not field.step_clear(
                     q, new, margin, clearance)):
+                path.spend(n + 1 - spent)
                 return self._stopped(points, q, dist, Stop.BLOCKED)
             # Oscillation: back within step_size / 2 of one of the last points. Consecutive
             # points are at most a step apart, so a point at distance d is followed by
@@ -225,6 +233,7 @@ class ApfWalker:
             while i < end:
                 d = abs(recent[i] - new)
                 if d < half:
+                    path.spend(n + 1 - spent)
                     return self._stopped(points, q, dist, Stop.OSCILLATION)
                 i += 1 if d < half + step else int((d - half) / step)
             if dist <= d_0 and abs(new - goal) >= dist:
@@ -233,13 +242,17 @@ class ApfWalker:
                 run = self.straight_run(q, goal)
                 if run is not None:
                     points.extend(run)
+                    path.spend(n + len(run) - spent)
                     return points, Stop.ARRIVED
             points.append(new)
             recent.append(new)
             q, force = new, ahead
             if n & 63 == 63:
-                self.path.check_time()
+                path.spend(n + 1 - spent)
+                spent = n + 1
+                path.check_time()
                 del recent[:-window]
+        path.spend(limit - spent)
         return points, Stop.LIMIT
 
     def _slide(self, q: complex, new: complex) -> Optional[complex]:
@@ -276,6 +289,7 @@ class ApfWalker:
             run = self.straight_run(q, self.goal)
             if run is not None:
                 points.extend(run)
+                self.path.spend(len(run))
                 return points, Stop.ARRIVED
         return points, stop
 

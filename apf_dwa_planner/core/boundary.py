@@ -320,6 +320,9 @@ class BoundaryEscape:
             to_goal = goal - q
             if n * stride + abs(to_goal) >= bound:
                 break
+            self.path.spend(1)
+            if n & 15 == 15:
+                self.path.check_time()
             field.update(q, stride)
             obstacle_arcs = field.blocked_arcs(q, stride, margin)
             wall_arcs = border_arcs(q, stride, bounds)

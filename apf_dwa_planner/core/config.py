@@ -159,8 +159,8 @@ class PlannerConfig:
         0.1, 'double', 'The robot steps straight onto the goal from within this distance; '
         'must be >= step_size', 'm', 1e-4, 100.0)
     max_iterations: int = _param(
-        10000, 'integer', 'Largest number of planning steps before NO_VALID_PATH', '', 1,
-        10000000)
+        10000, 'integer', 'Largest number of planning steps computed (APF steps, look-aheads '
+        'and escape steps) before NO_VALID_PATH', '', 1, 10000000)
     timeout: float = _param(
         1.0, 'double', 'Wall-clock budget of one plan before TIMEOUT', 's', 1e-4, 3600.0)
     world_bounds: Tuple[float, ...] = _param(

@@ -46,6 +46,9 @@ if TYPE_CHECKING:  # the walker imports nothing of this module; only its type is
 MAX_CELLS = 1_000_000
 """Largest number of grid cells; a larger world gets coarser cells."""
 
+BAND_CELLS = 40_000
+"""Cells whose clearance is computed at once, between two looks at the clock."""
+
 ClearanceFn = Callable[[FloatArray, FloatArray, float], Tuple[FloatArray, FloatArray]]
 """``f(xs, ys, cap)``: lower and upper bounds of the clearance in m at the grid points (xs
 along columns, ys along rows), shape (len(ys), len(xs)), values above ``cap`` possibly
@@ -68,11 +71,14 @@ class Grid:
         See :data:`ClearanceFn`.
     margin : float
         Safety margin in m.
+    deadline : callable, optional
+        Called between bands of :data:`BAND_CELLS` cells; raises to stop.
 
     """
 
     def __init__(self, box: Tuple[float, float, float, float], cell: float,
-                 clearance: ClearanceFn, margin: float) -> None:
+                 clearance: ClearanceFn, margin: float,
+                 deadline: Optional[Callable[[], None]] = None) -> None:
         xmin, ymin, xmax, ymax = box
         width, height = xmax - xmin, ymax - ymin
         cell = max(cell, math.sqrt(max(width, cell) * max(height, cell) / MAX_CELLS))
@@ -84,9 +90,15 @@ class Grid:
         self.ys = np.linspace(ymin, ymax, self.rows)
         self.cell = max(width / max(self.cols - 1, 1), height / max(self.rows - 1, 1), 1e-12)
         reach = self.cell * math.sqrt(0.5)
-        lower, upper = clearance(self.xs, self.ys, margin + 2.0 * reach)
-        self.optimistic: BoolArray = upper >= margin - reach
-        self.conservative: BoolArray = lower >= margin + reach
+        self.optimistic: BoolArray = np.zeros((self.rows, self.cols), dtype=bool)
+        self.conservative: BoolArray = np.zeros((self.rows, self.cols), dtype=bool)
+        band = max(1, BAND_CELLS // self.cols)
+        for r0 in range(0, self.rows, band):
+            if deadline is not None:
+                deadline()
+            lower, upper = clearance(self.xs, self.ys[r0:r0 + band], margin + 2.0 * reach)
+            self.optimistic[r0:r0 + band] = upper >= margin - reach
+            self.conservative[r0:r0 + band] = lower >= margin + reach
 
     def index(self, p: complex) -> Tuple[int, int]:
         """Row and column of the centre closest to ``p``."""
@@ -418,7 +430,7 @@ def walk_grid_path(walker: 'ApfWalker', failure: Failure) -> None:
     path, field, margin = walker.path, walker.field, walker.margin
     q, goal = walker.q, walker.goal
     grid = Grid(grid_box(q, goal, field, margin, walker.step, walker.bounds),
-                0.5 * walker.step, field.grid_clearance, margin)
+                0.5 * walker.step, field.grid_clearance, margin, path.check_time)
     where = f'a grid of {grid.cell:.3g} m'
     if not connected(grid.optimistic, grid.index(q), grid.index(goal), path.check_time):
         raise Failure(failure.status, f'{failure.message} (confirmed on {where})')
@@ -447,4 +459,5 @@ def walk_grid_path(walker: 'ApfWalker', failure: Failure) -> None:
                           f'no path found: the grid path of {where} meets a tie with '
                           f'safety_margin = {margin:g} m at {xy(b)}')
         points.extend(run)
+    path.spend(len(points))
     path.extend(points)

@@ -27,6 +27,9 @@ from apf_dwa_planner.core.obstacles import DiscShortcuts
 import numpy as np
 import numpy.typing as npt
 
+TILE_CELLS = 16
+"""Side in cells of the tiles in which exact clearances of many points are computed."""
+
 REPULSION_DEPTH = 0.25
 """Depth, in cells, of a drawn edge's nearest occupied centre inside the edge (calibrated)."""
 
@@ -388,9 +391,25 @@ class GridField:
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         z = pts[:, 0] + 1j * pts[:, 1]
         lower, upper = self.clearance_bounds(z)
-        out = np.array([lo if lo >= self.safety_reach
-                        else self._exact_map_clearance(complex(p), float(up))
-                        for p, lo, up in zip(z.tolist(), lower.tolist(), upper.tolist())])
+        out = lower.copy()
+        need = np.flatnonzero(lower < self.safety_reach)
+        if len(need):
+            # Exact where the bound does not settle it: per tile of TILE_CELLS cells, against
+            # the discs of the tile's box grown by the farthest upper bound in it.
+            m = (z[need] - self._origin) * self._to_map
+            tile = TILE_CELLS * self.h
+            keys = np.floor(m.real / tile) * 1e9 + np.floor(m.imag / tile)
+            _, group = np.unique(keys, return_inverse=True)
+            for g in range(int(group.max()) + 1):
+                members = need[group == g]
+                near = z[members]
+                bound = upper[members]
+                centres, _ = self.discs_in_box(near, max(float(bound.max()), 0.0) + self.h)
+                if len(centres):
+                    gap = (np.abs(near[:, None] - centres[None, :]).min(axis=1)
+                           - self.disc_radius)
+                    bound = np.minimum(bound, gap)
+                out[members] = bound
         return np.minimum(out, self.circles.global_clearance(pts))
 
     def segments_clear(self, start: FloatArray, end: FloatArray, margin: float) -> BoolArray:

@@ -2,11 +2,12 @@
 The raw-path ledger of one plan: the points kept, the work done, the closest approach, the clock.
 
 :class:`RawPath` is the record every part of a walk writes to: APF's runs and every escape
-commit their points here, and here the plan's two budgets are kept, ``max_iterations`` and
-``timeout``. Points are complex numbers ``x + 1j * y`` in m. A failure found anywhere during
-the walk is raised as :class:`Failure`, a typed status with its message; :func:`plan
-<apf_dwa_planner.core.planner.plan>` turns it into a :class:`~apf_dwa_planner.core.result.
-PlanResult`.
+commit their points here, and here the plan's two budgets are kept: ``max_iterations``, the
+planning steps computed (APF steps, look-aheads included, and escape steps, those explored
+in thought included), and ``timeout``. Points are complex numbers ``x + 1j * y`` in m. A
+failure found anywhere during the walk is raised as :class:`Failure`, a typed status with
+its message; :func:`plan <apf_dwa_planner.core.planner.plan>` turns it into a
+:class:`~apf_dwa_planner.core.result.PlanResult`.
 """
 
 from __future__ import annotations
@@ -44,7 +45,8 @@ class RawPath:
     start, goal : complex
         Start and goal in m.
     max_iterations : int
-        Largest number of steps the raw path may hold (``max_iterations`` of the config).
+        Largest number of planning steps computed (``max_iterations`` of the config); the
+        raw path, whose every step was computed, holds at most as many.
     timeout : float
         The plan's budget in s (for messages).
     deadline : float
@@ -60,6 +62,7 @@ class RawPath:
         self.timeout = timeout
         self.deadline = deadline
         self.best = abs(goal - start)
+        self.work = 0
 
     def __len__(self) -> int:
         """Return the number of points."""
@@ -84,7 +87,7 @@ class RawPath:
         return len(self.points) - 1
 
     def extend(self, points: List[complex]) -> None:
-        """Commit points, within ``max_iterations`` (:class:`Failure` beyond it)."""
+        """Commit points already counted as work (an APF run), within ``max_iterations``."""
         room = self.max_iterations - (len(self.points) - 1)
         if len(points) > room:
             self.points.extend(points[:room])
@@ -97,8 +100,21 @@ class RawPath:
                 best = d
         self.best = best
 
+    @property
+    def budget(self) -> int:
+        """Return the planning steps left before ``max_iterations``."""
+        return self.max_iterations - self.work
+
+    def spend(self, steps: int) -> None:
+        """Count ``steps`` planning steps computed (:class:`Failure` beyond the budget)."""
+        if self.work + steps > self.max_iterations:
+            self.work = self.max_iterations
+            self.out_of_steps()
+        self.work += steps
+
     def append(self, point: complex) -> None:
-        """Commit one point."""
+        """Commit one point, an escape step computed here (it counts as work)."""
+        self.spend(1)
         if len(self.points) - 1 >= self.max_iterations:
             self.out_of_steps()
         self.points.append(point)
@@ -115,7 +131,8 @@ class RawPath:
         """Raise the ``NO_VALID_PATH`` failure of a spent ``max_iterations``."""
         raise Failure(PlanStatus.NO_VALID_PATH,
                       f'no path to the goal within max_iterations = {self.max_iterations} '
-                      f'steps; {self.closest()}')
+                      f'planning steps (APF steps, look-aheads and escape steps computed; '
+                      f'{len(self.points) - 1} on the raw path); {self.closest()}')
 
     def closest(self) -> str:
         """Describe the closest approach to the goal, for messages."""

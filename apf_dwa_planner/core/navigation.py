@@ -25,8 +25,10 @@ straight-line distance:
   tried, as in the escape among circles. It ends the escape when it reaches the goal, or
   when it makes headway: at least a quarter of its length, ending :data:`HEADWAY` of its
   length lower on the navigation function, and never :data:`DETOUR` above its start. A
-  corner is tried only when it lies a step lower than every earlier escape's start, so the
-  escapes start lower and lower and the walk ends.
+  corner is tried only when it lies a step lower than every earlier escape's start. APF
+  after a leave may still climb again; when the next local minimum lies no step lower than
+  the last escape's start, the run is cut back to its lowest point (as from a dead end), so
+  every escape starts at least a step lower than the one before and the walk ends.
 * *Verdicts.* When no cell next to the robot reaches the goal on the grid, a grid of half a
   step is tried. When that fails too, the optimistic grid (every cell a path could pass)
   decides: where it does not join the robot to the goal, ``NO_VALID_PATH`` (the goal, or
@@ -184,7 +186,8 @@ class NavigationEscape:
         return entry_cells(grid, p, self.field, self.margin, self.bounds)
 
     def _build(self, cell: float) -> Navigation:
-        grid = Grid(self._box(), cell, self.field.grid_clearance, self.margin)
+        grid = Grid(self._box(), cell, self.field.grid_clearance, self.margin,
+                    self.path.check_time)
         targets = self._entry_cells(grid, self.goal)
         return Navigation(grid, targets, self.path.check_time)
 
@@ -226,12 +229,18 @@ class NavigationEscape:
     # --- the escape ------------------------------------------------------------------------
 
     def _cut_back(self, navigation: Navigation, record: EscapeRecord) -> None:
-        """Cut the APF run that led here back to its best point when it ends in a detour."""
+        """
+        Cut the APF run that led here back to its best point, where it ends in a detour.
+
+        Also where it ends no step lower than the last escape's start: then every escape
+        starts at least a step lower on the navigation function than the one before.
+        """
         path = self.path
         run = np.array(path.points[self.apf_start:], dtype=np.complex128)
         cost = navigation.at(run)
         best = int(np.argmin(cost))
-        if best < len(run) - 1 and cost[-1] > cost[best] + DETOUR:
+        if best < len(run) - 1 and (cost[-1] > cost[best] + DETOUR
+                                    or cost[-1] >= self.bar - self.step):
             path.drop_after(self.apf_start + best)
             record.start = len(path) - 1
             record.point = path.q
@@ -273,6 +282,7 @@ class NavigationEscape:
                 raise Failure(PlanStatus.NO_VALID_PATH,
                               f'no path found: the route down the navigation function meets a '
                               f'tie with safety_margin = {self.margin:g} m at {xy(b)}')
+            path.spend(len(run))
             path.extend(run)
             if b == self.goal:
                 return None

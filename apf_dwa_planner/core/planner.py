@@ -45,10 +45,16 @@ Ties
     contract (:func:`~geometry.segments_clear`): the single-point and array arithmetic may
     round a tangency differently.
 Termination
-    The walk ends on reaching the goal (success), after ``max_iterations`` committed steps
-    (``NO_VALID_PATH``), in one of the verdicts above, or after ``timeout`` seconds
-    (``TIMEOUT``). ``timeout`` bounds the whole call, shortening included. Nothing but a
-    path that ends exactly on the goal is a success.
+    The walk ends on reaching the goal (success), after ``max_iterations`` planning steps
+    computed (APF steps, look-aheads included, and escape steps, those explored in thought
+    included: ``NO_VALID_PATH``), in one of the verdicts above, or after ``timeout``
+    seconds (``TIMEOUT``). ``timeout`` bounds the whole call, the map's preparation, the
+    escapes' grids and the shortening included: every phase looks at the clock at least
+    every few milliseconds. Nothing but a path that ends exactly on the goal is a success,
+    and a success is checked before it is returned (both paths run from the start to the
+    goal inside the world, keep the margin point by point and pass the rectangle test
+    segment by segment); a path that fails the check is a bug and is reported as
+    ``NO_VALID_PATH`` with what it breaks, never returned.
 Occupancy
     The start (goal) is occupied when it lies within ``safety_margin`` of an obstacle
     surface, because no segment from (to) it could pass the rectangle test of Section IV.
@@ -257,9 +263,14 @@ def plan(start: ArrayLike, goal: ArrayLike, obstacles: ArrayLike = (),
         _walk(walker, strategy, escapes)
     except Failure as failure:
         return _failure(failure.status, failure.message, method, t0, path.array(),
-                        path.steps, escapes)
+                        path.work, escapes)
+    except DeadlineExceeded:                # a shortening inside an escape ran out of time
+        return _failure(PlanStatus.TIMEOUT,
+                        f'planning exceeded timeout = {config.timeout:g} s after '
+                        f'{path.steps} steps; {path.closest()}',
+                        method, t0, path.array(), path.work, escapes)
     raw = path.array()
-    iterations = len(raw) - 1
+    iterations = path.work
     try:
         optimized = shorten_path(raw, field, config.safety_margin, config.shortening,
                                  deadline=deadline, bounds=config.bounds,
@@ -268,6 +279,12 @@ def plan(start: ArrayLike, goal: ArrayLike, obstacles: ArrayLike = (),
         return _failure(PlanStatus.TIMEOUT,
                         f'planning exceeded timeout = {config.timeout:g} s while shortening '
                         f'({config.shortening}) a raw path of {len(raw)} points',
+                        method, t0, raw, iterations, escapes)
+    broken = _broken_contract(raw, optimized, start_xy, goal_xy, field, config)
+    if broken is not None:
+        return _failure(PlanStatus.NO_VALID_PATH,
+                        f'the planner found a path that breaks its own contract, so it is '
+                        f'not returned (a bug: please report it with this scene): {broken}',
                         method, t0, raw, iterations, escapes)
     raw_length = path_length(raw)
     optimized_length = path_length(optimized)
@@ -279,6 +296,39 @@ def plan(start: ArrayLike, goal: ArrayLike, obstacles: ArrayLike = (),
                       raw_path=raw, optimized_path=optimized, raw_length=raw_length,
                       optimized_length=optimized_length, iterations=iterations,
                       escapes=tuple(escapes), planning_time=time.perf_counter() - t0)
+
+
+def _broken_contract(raw: FloatArray, optimized: FloatArray, start: FloatArray,
+                     goal: FloatArray, field: Field, config: PlannerConfig) -> Optional[str]:
+    """
+    Check a success before it is returned: what it breaks, or ``None``.
+
+    Both paths run from the start exactly to the goal, stay inside ``world_bounds``, their
+    points keep ``safety_margin`` (the goal may lie on it) and their segments pass the
+    rectangle test against every obstacle.
+    """
+    margin = config.safety_margin
+    for name, points in (('raw', raw), ('optimized', optimized)):
+        if not (np.array_equal(points[0], start) and np.array_equal(points[-1], goal)):
+            return f'the {name} path runs from {format_point(points[0])} to ' \
+                   f'{format_point(points[-1])}, not from the start to the goal'
+        if not in_bounds(points, config.bounds).all():
+            return f'a point of the {name} path lies outside world_bounds'
+        clearance = field.global_clearance(points)
+        if float(clearance[:-1].min(initial=np.inf)) < margin:
+            k = int(np.argmin(clearance[:-1]))
+            return (f'point {k} of the {name} path {format_point(points[k])} is '
+                    f'{float(clearance[k]):.6f} m from an obstacle')
+        # A segment whose ends keep the margin by half its length more is clear: no point of
+        # it is farther from an end. The others get the rectangle test.
+        half = 0.5 * np.hypot(*np.diff(points, axis=0).T)
+        doubt = np.flatnonzero(np.minimum(clearance[:-1], clearance[1:]) - half < margin)
+        clear = field.segments_clear(points[doubt], points[doubt + 1], margin)
+        if not clear.all():
+            k = int(doubt[np.argmin(clear)])
+            return (f'segment {k} of the {name} path, {format_point(points[k])} to '
+                    f'{format_point(points[k + 1])}, breaks the rectangle test')
+    return None
 
 
 def _strategy(walker: ApfWalker, escape: str, circles: bool) -> EscapeStrategy:

@@ -130,7 +130,9 @@ class PlanResult:
     raw_length, optimized_length : float
         Polyline lengths in m; ``optimized_length`` is NaN on failure.
     iterations : int
-        Planning steps taken (APF and escape steps).
+        Planning steps computed, the work that ``max_iterations`` bounds: APF steps (the
+        leave look-aheads included, and the step that found a local minimum) and escape
+        steps (those explored in thought included); at least the raw path's steps.
     escapes : tuple of Escape
         Local minima met, in order.
     planning_time : float

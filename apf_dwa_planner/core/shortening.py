@@ -27,11 +27,13 @@ Modes
     last word, and where the construction does not settle the ``'farthest'`` path is
     returned.
 
-Before ``'farthest'``, ``'optimal'`` and ``'taut'`` shorten, each escape's pocket is cut off
+Before ``'farthest'`` and ``'taut'`` shorten, each escape's pocket is cut off
 (:func:`drop_pockets`): the stretch of the raw path from a point before the local minimum to
-a point of the escape is replaced by the clear link between them that saves the most
-(``optimal`` would find that link anyway; the greedy ``farthest`` pass need not). The raw
-path itself is not changed: it stays what the walk did.
+a point of the escape is replaced by the clear link between them that saves the most. The
+greedy ``farthest`` pass need not find that link; ``'optimal'`` finds it anyway (its graph
+has every clear link between raw points, the pocket's included), and dropping points before
+it could only make it longer, so it works on the raw path as it is. The raw path itself is
+not changed: it stays what the walk did.
 """
 
 from __future__ import annotations
@@ -91,13 +93,18 @@ def _paper_next(points: ComplexArray, anchor: int, discs: Shortcuts) -> int:
     return best
 
 
-def _farthest_next(points: ComplexArray, anchor: int, discs: Shortcuts) -> int:
-    """Farthest point from the anchor whose shortcut is accepted."""
-    if anchor + 2 >= len(points):
-        return anchor + 1
-    clear = discs.fan(points[anchor], points[anchor + 2:])
-    visible = np.flatnonzero(clear)
-    return anchor + 2 + int(visible[-1]) if len(visible) else anchor + 1
+def _farthest_next(points: ComplexArray, anchor: int, discs: Shortcuts,
+                   deadline: Optional[float] = None) -> int:
+    """Farthest point from the anchor whose shortcut is accepted (chunks from the end)."""
+    stop = len(points)
+    while stop > anchor + 2:
+        _check(deadline)
+        start = max(anchor + 2, stop - _LARGEST_CHUNK)
+        visible = np.flatnonzero(discs.fan(points[anchor], points[start:stop]))
+        if len(visible):
+            return start + int(visible[-1])
+        stop = start
+    return anchor + 1
 
 
 def _optimal_indices(points: ComplexArray, discs: Shortcuts, deadline: Optional[float]
@@ -201,11 +208,11 @@ def shortcut_indices(path: FloatArray, obstacles: Obstacles, safety_margin: floa
     discs = as_field(obstacles).shortcut_tester(safety_margin)
     if mode == 'optimal':
         return _optimal_indices(points, discs, deadline)
-    step = _paper_next if mode == 'paper' else _farthest_next
     indices = [0]
     while indices[-1] < n - 1:
         _check(deadline)
-        indices.append(step(points, indices[-1], discs))
+        indices.append(_paper_next(points, indices[-1], discs) if mode == 'paper'
+                       else _farthest_next(points, indices[-1], discs, deadline))
     return indices
 
 
@@ -257,6 +264,7 @@ def drop_pockets(points: ComplexArray, spans: Sequence[Tuple[int, int]], discs: 
             backs.append(back)
             back *= 2
         for i in [s - b for b in backs] + [begin]:
+            _check(deadline)
             clear = discs.fan(points[i], targets)
             if clear.any():
                 saving = np.where(clear, arc[s + 1:t + 1] - arc[i] - np.abs(targets - points[i]),
@@ -289,7 +297,7 @@ def shorten_path(path: FloatArray, obstacles: Obstacles, safety_margin: float,
     deadline : float, optional
         :func:`time.perf_counter` value after which to stop with :class:`DeadlineExceeded`.
     spans : sequence of (int, int)
-        The escapes' ``(start_index, end_index)``: every mode but ``'paper'`` first cuts
+        The escapes' ``(start_index, end_index)``: ``'farthest'`` and ``'taut'`` first cut
         their pockets off (:func:`drop_pockets`).
     bounds : tuple of float, optional
         ``world_bounds`` ``(xmin, ymin, xmax, ymax)``: the taut path's vertices stay inside.
@@ -312,7 +320,8 @@ def shorten_path(path: FloatArray, obstacles: Obstacles, safety_margin: float,
     field = as_field(obstacles)
     discs = field.shortcut_tester(safety_margin)
     points = path[:, 0] + 1j * path[:, 1]
-    kept = path[drop_pockets(points, spans, discs, deadline)] if spans else path
+    kept = path[drop_pockets(points, spans, discs, deadline)] \
+        if spans and mode != 'optimal' else path
     seed = kept[shortcut_indices(kept, field, safety_margin,
                                  'farthest' if mode == 'taut' else mode, deadline)]
     if mode != 'taut' or len(seed) <= 2:
@@ -320,7 +329,7 @@ def shorten_path(path: FloatArray, obstacles: Obstacles, safety_margin: float,
     _check(deadline)
     vertices = (seed[:, 0] + 1j * seed[:, 1]).tolist()
     discs.keep_near(vertices, safety_margin)
-    taut = taut_path(vertices, discs.listed, safety_margin)
+    taut = taut_path(vertices, discs.listed, safety_margin, lambda: _check(deadline))
     _check(deadline)
     if taut is None:
         return seed

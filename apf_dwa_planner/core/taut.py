@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import cmath
 import math
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 import numpy.typing as npt
@@ -238,7 +238,8 @@ def _arc(anchor: Anchor, arrive: complex, leave: complex) -> List[complex]:
 
 
 def taut_path(vertices: Sequence[complex], discs: Sequence[Tuple[complex, float]],
-              margin: float) -> Optional[List[complex]]:
+              margin: float, deadline: Optional[Callable[[], None]] = None
+              ) -> Optional[List[complex]]:
     """
     Pull a clear polyline tight round the discs it bends round (see the module docstring).
 
@@ -257,6 +258,8 @@ def taut_path(vertices: Sequence[complex], discs: Sequence[Tuple[complex, float]
         Obstacles that matter: centres and radii in m (not inflated).
     margin : float
         ``safety_margin`` in m.
+    deadline : callable, optional
+        Called every round; raises to stop.
 
     Returns
     -------
@@ -278,6 +281,8 @@ def taut_path(vertices: Sequence[complex], discs: Sequence[Tuple[complex, float]
     anchors = _seed_anchors(vertices, index)
     tested: Dict[Tuple[Tuple[int, int], ...], Optional[Tuple[float, int]]] = {}
     for _ in range(MAX_ROUNDS):
+        if deadline is not None:
+            deadline()
         legs = _legs(anchors)
         if legs is None:
             return None

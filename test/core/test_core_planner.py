@@ -426,7 +426,8 @@ def test_result_fields_on_success():
         result.optimized_length / result.raw_length)
     assert 0.0 < result.shortening_ratio <= 1.0
     assert result.num_escapes == sum(1 for e in result.escapes if e.escaped) >= 1
-    assert result.iterations == len(result.raw_path) - 1
+    # Every step of the raw path was computed, and the escape's look-aheads besides.
+    assert result.iterations > len(result.raw_path) - 1
     assert math.isfinite(result.planning_time) and result.planning_time >= 0.0
     assert isinstance(result.message, str) and result.message
 
