@@ -288,8 +288,9 @@ class BoundaryEscape:
                         PlanStatus.NO_VALID_PATH,
                         f'no path: the boundary of the obstacles met at {xy(h)} closes on '
                         f'itself with no point closer to the goal than '
-                        f'{reference:.3f} m that has a free step towards it: the goal (or '
-                        f'the start) is enclosed; {path.closest()}', verdict=True)
+                        f'{reference:.3f} m that has a free step towards it: the goal, or '
+                        f'the robot where APF stopped at {xy(path[record.start])}, is '
+                        f'enclosed; {path.closest()}', verdict=True)
                 self.bug = True
                 visited.clear()
             visited.setdefault(key, []).append((new, motion))

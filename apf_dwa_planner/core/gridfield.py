@@ -108,6 +108,11 @@ class GridField:
         centres = ((col - 0.5) * self.h + 1j * (row - 0.5) * self.h) * self._to_world
         return row, col, centres + self._origin
 
+    def occupied_at(self, point: FloatArray) -> bool:
+        """Whether the point (x, y) in m lies in an occupied cell, or off the map."""
+        row, col, _ = self._cell(complex(point[0], point[1]))
+        return bool(self._occupied[row, col])
+
     def discs_near(self, p: complex, radius: float) -> List[Tuple[complex, float]]:
         """
         Return the map's obstacle discs (boundary cells) that may lie within ``radius`` of ``p``.

@@ -220,10 +220,10 @@ class NavigationEscape:
         if not connected(grid.optimistic, grid.index(q), grid.index(self.goal),
                          self.path.check_time):
             raise Failure(PlanStatus.NO_VALID_PATH,
-                          f'no path: no chain of free cells joins {xy(q)} to the goal '
-                          f'{xy(self.goal)} with safety_margin = {self.margin:g} m: the goal '
-                          f'(or the start) is shut in; {self.path.closest()} (confirmed on '
-                          f'{where})')
+                          f'no path: no chain of free cells joins the robot where APF stopped, '
+                          f'at {xy(q)}, to the goal {xy(self.goal)} with safety_margin = '
+                          f'{self.margin:g} m: the goal, or the part of the map the robot is '
+                          f'in, is shut in; {self.path.closest()} (confirmed on {where})')
         return None
 
     # --- the escape ------------------------------------------------------------------------

@@ -166,9 +166,10 @@ def _check_map(start: FloatArray, goal: FloatArray, field: GridField, config: Pl
                     f'{name} {format_point(point)} is outside the map ({grid.describe()})')
         clearance = float(field.global_clearance(point.reshape(1, 2))[0])
         if clearance < config.safety_margin:
-            where = 'inside an occupied cell' if clearance < 0.0 else (
-                f'{clearance:.3f} m from an occupied cell (cells count as their '
-                f"circumscribed discs) or the map's edge")
+            gap = f'{clearance:.3f} m' if clearance >= 0.001 else 'less than 1 mm'
+            where = ('inside an occupied cell' if clearance < 0.0 or field.occupied_at(point)
+                     else f'{gap} from an occupied cell (cells count as their circumscribed '
+                          f"discs) or the map's edge")
             return status, (f'{name} {format_point(point)} is {where}; it needs a clearance '
                             f'of at least safety_margin = {config.safety_margin:g} m')
     return None

@@ -27,6 +27,9 @@ from apf_dwa_planner.tools.map_io import resolve_map
 from apf_dwa_planner.tools.map_layer import MapLayer
 from apf_dwa_planner.tools.scenes import Scene
 
+MOSTLY_OCCUPIED = 0.9
+"""Share of occupied known cells above which the summary warns of an inverted image."""
+
 THRESHOLD_RANGE = (1, 100)
 """Allowed ``--occupied-threshold`` values (the node's parameter range)."""
 
@@ -82,9 +85,23 @@ class MapInput:
         return (f'obstacles: values >= {self.occupied_threshold}, unknown cells {unknown}')
 
     def summary(self) -> str:
-        """One line for the summary: the map, the rule and the preparation time."""
+        """One line for the summary: the map, the rule and the preparation time (and a hint)."""
+        hint = self.hint()
         return (f'{self.map_file.describe()} ({self.path}); {self.rule()}; read and prepared '
-                f'in {self.prepare_time * 1e3:.1f} ms')
+                f'in {self.prepare_time * 1e3:.1f} ms' + (f'; {hint}' if hint else ''))
+
+    def hint(self) -> str:
+        """Return a warning when nearly every known cell is occupied (an inverted image?)."""
+        occupied, _, free = self.map_file.counts()
+        if occupied + free == 0 or occupied < MOSTLY_OCCUPIED * (occupied + free):
+            return ''
+        share = f'{100.0 * occupied / (occupied + free):.0f} % of the known cells are occupied'
+        source = self.map_file.source
+        if source is not None and source.negate:
+            return (f'warning: {share} with negate: 1, which makes black free and white '
+                    f'occupied; most maps want negate: 0')
+        return (f'warning: {share}; an image with white obstacles on black needs negate: 1 '
+                f'in the YAML')
 
     def to_dict(self) -> MapJson:
         """Describe the map with JSON types, units in the key names."""

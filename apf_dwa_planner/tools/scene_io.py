@@ -222,6 +222,10 @@ def scene_from_mapping(data: object, source: str = '<mapping>',
             f'got {type(data).__name__}')
     unknown = [str(k) for k in data if k not in SCENE_KEYS]
     if unknown:
+        if {'image', 'resolution'} <= set(map(str, data)):
+            raise _fail(source, unknown[0],
+                        'unknown key: this is a map_server map (image, resolution), not a '
+                        'scene file; plan on it with --map FILE --start X Y --goal X Y')
         raise _fail(source, unknown[0], f'unknown key (allowed: {", ".join(SCENE_KEYS)})')
     name = data.get('name', default_name)
     if not isinstance(name, str) or not name.strip():
