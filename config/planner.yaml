@@ -35,10 +35,11 @@ apf_dwa_planner:
     # World rectangle [xmin, ymin, xmax, ymax]; empty for none [m]. double_array: empty, or
     # [xmin, ymin, xmax, ymax] with xmin < xmax and ymin < ymax
     world_bounds: []
-    # Path shortening: paper (greedy pass of Section IV), farthest (jump to the farthest clear
-    # point), optimal (shortest subsequence), taut (optimal pulled taut, vertices off the raw
-    # points). string: one of: paper, farthest, optimal, taut
-    shortening: 'paper'
+    # Path shortening: taut (the default: the farthest pass pulled tight round the obstacles
+    # inflated by safety_margin, vertices off the raw points), paper (the greedy pass of
+    # Section IV), farthest (jump to the farthest clear point), optimal (shortest subsequence
+    # of the raw points). string: one of: paper, farthest, optimal, taut
+    shortening: 'taut'
     # Escape from local minima: auto (boundary among circles, navigation on a map), paper (the
     # paper's Section III.B: move to the best point of the score G until the potential is below
     # the minimum's; may fail in deep traps), boundary (round the obstacles, Bug2 family; G

@@ -166,9 +166,10 @@ class PlannerConfig:
     world_bounds: Tuple[float, ...] = _param(
         (), 'double_array', 'World rectangle [xmin, ymin, xmax, ymax]; empty for none', 'm')
     shortening: str = _param(
-        'paper', 'string', 'Path shortening: paper (greedy pass of Section IV), farthest '
-        '(jump to the farthest clear point), optimal (shortest subsequence), taut (optimal '
-        'pulled taut, vertices off the raw points)', '',
+        'taut', 'string', 'Path shortening: taut (the default: the farthest pass pulled tight '
+        'round the obstacles inflated by safety_margin, vertices off the raw points), paper '
+        '(the greedy pass of Section IV), farthest (jump to the farthest clear point), optimal '
+        '(shortest subsequence of the raw points)', '',
         choices=SHORTENING_MODES)
     escape: str = _param(
         'auto', 'string', 'Escape from local minima: auto (boundary among circles, navigation '

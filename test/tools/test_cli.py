@@ -101,10 +101,12 @@ def test_file_scene(tmp_path, capsys, suffix):
 
 def test_set_and_shortening_change_the_plan(capsys):
     """--set and --shortening reach the planner; --set wins over the scene file."""
-    _, paper = run_json(capsys, 'paper_scene_1')
+    _, paper = run_json(capsys, 'paper_scene_1', '--shortening', 'paper')
     _, optimal = run_json(capsys, 'paper_scene_1', '--shortening', 'optimal')
-    assert optimal['raw_path'] == paper['raw_path']
+    _, taut = run_json(capsys, 'paper_scene_1')                 # the default
+    assert optimal['raw_path'] == paper['raw_path'] == taut['raw_path']
     assert optimal['optimized_length_m'] <= paper['optimized_length_m'] + 1e-9
+    assert taut['optimized_length_m'] < optimal['optimized_length_m']
     _, fine = run_json(capsys, 'paper_scene_1', '--set', 'step_size=0.05',
                        '--set', 'goal_tolerance=0.1')
     assert fine['iterations'] > paper['iterations']
