@@ -22,6 +22,8 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <!-- The exact distance transform of occupancy maps (scipy.ndimage), in the core. -->
+  <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <!-- The demo executable: its pictures and the installed config it looks up. -->
   <exec_depend>python3-matplotlib</exec_depend>

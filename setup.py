@@ -21,7 +21,10 @@ setup(
         ('share/' + package_name + '/maps', glob('apf_dwa_planner/tools/data/*')),
     ],
     package_data={'apf_dwa_planner.tools': ['data/*.yaml', 'data/*.pgm']},
-    install_requires=['setuptools', 'numpy', 'pyyaml'],
+    # numpy: every array of the core. scipy: the exact distance transform of maps
+    # (scipy.ndimage.distance_transform_edt), compiled and kept up by scipy rather than
+    # written again here. pyyaml: configuration and map YAML files.
+    install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml'],
     extras_require={
         'plot': ['matplotlib'],
         'test': ['pytest', 'hypothesis', 'pyyaml'],

@@ -1,10 +1,11 @@
 """
 The layers' arrows point down: core <- ros <- tools, and nothing else.
 
-``core`` imports the standard library and numpy only (no rclpy, no message types, no other
-layer); ``ros`` imports core but never tools; ``tools`` imports core and, from the ROS layer,
-only its client and the parameter schema (``ros.client``, ``ros.parameters``,
-``ros.descriptors``). Every import statement counts, those inside functions included.
+``core`` imports the standard library, numpy and scipy only (no rclpy, no message types, no
+imaging or plotting library, no other layer); ``ros`` imports core but never tools; ``tools``
+imports core and, from the ROS layer, only its client and the parameter schema
+(``ros.client``, ``ros.parameters``, ``ros.descriptors``). Every import statement counts,
+those inside functions included.
 """
 
 import ast
@@ -17,7 +18,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / 'apf_dwa_planner'
 STDLIB = set(sys.stdlib_module_names)
 
 RULES = {
-    'core': {'third_party': {'numpy'}, 'layers': {'core'}, 'ros_modules': set()},
+    'core': {'third_party': {'numpy', 'scipy'}, 'layers': {'core'}, 'ros_modules': set()},
     'ros': {'third_party': {'numpy', 'yaml', 'rclpy', 'ament_index_python',
                             'builtin_interfaces', 'diagnostic_msgs', 'geometry_msgs',
                             'nav_msgs', 'rcl_interfaces', 'std_msgs', 'std_srvs',
@@ -82,15 +83,21 @@ def test_every_module_lives_in_a_layer():
 
 
 def test_the_checker_sees_a_wrong_arrow(tmp_path, monkeypatch):
-    """The test can fail: a core module that imports rclpy or the ROS layer is reported."""
+    """
+    The test can fail: a core module that imports rclpy, Pillow or the ROS layer is reported.
+
+    numpy and scipy (``ndimage``, as the distance transform does) pass.
+    """
     fake = tmp_path / 'apf_dwa_planner'
     (fake / 'core').mkdir(parents=True)
     (fake / 'core' / 'bad.py').write_text(
-        'import rclpy\n\n\ndef f():\n    from apf_dwa_planner.ros import node\n'
+        'import rclpy\nimport numpy as np\nfrom scipy import ndimage\nfrom PIL import Image\n'
+        '\n\ndef f():\n    from apf_dwa_planner.ros import node\n'
         '    from ..tools import cli\n')
     monkeypatch.setattr(sys.modules[__name__], 'PACKAGE', fake)
     assert problems('core') == [
         'apf_dwa_planner/core/bad.py imports rclpy',
+        'apf_dwa_planner/core/bad.py imports PIL.Image',
         'apf_dwa_planner/core/bad.py imports apf_dwa_planner.ros.node',
         'apf_dwa_planner/core/bad.py imports apf_dwa_planner.tools.cli',
     ]

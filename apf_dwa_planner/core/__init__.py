@@ -1,7 +1,7 @@
 """
 ROS-free planning core: improved APF with DWA-style escape and path shortening.
 
-The core depends on numpy only and never imports rclpy or message types.
+The core depends on numpy and scipy only and never imports rclpy or message types.
 
 Examples
 --------

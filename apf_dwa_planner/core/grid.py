@@ -24,8 +24,8 @@ The model (how a grid becomes obstacles)
   drawn edge lie up to a cell inside it, the nearest of them about a quarter cell
   (calibrated on drawn discs, where it halves the error of half a cell;
   ``test_core_grid`` states how close the field comes). The
-  nearest cell comes from an exact Euclidean distance transform
-  (:mod:`~apf_dwa_planner.core.edt`). A wall is one obstacle, not hundreds of cells, so the
+  nearest cell comes from an exact Euclidean distance transform (scipy's, in
+  :mod:`~apf_dwa_planner.core.distance`). A wall is one obstacle, not hundreds of cells, so the
   field does not grow with the resolution. Unlike the circles' field, which sums the
   obstacles within ``rho_0``, only the nearest one pushes: a map has no separate obstacles
   to sum (two drawn discs close together push like the nearer one).
@@ -40,9 +40,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Sequence, Tuple
+import threading
+import time
+from typing import Any, Callable, Dict, Optional, Sequence, Tuple
 
-from apf_dwa_planner.core.edt import edt_indices
+from apf_dwa_planner.core.distance import nearest_occupied
 from apf_dwa_planner.core.geometry import BoolArray
 import numpy as np
 import numpy.typing as npt
@@ -200,21 +202,136 @@ def _dilate8(mask: BoolArray) -> BoolArray:
     return grown
 
 
+class PreparationTimeout(TimeoutError):
+    """
+    :meth:`PreparedMap.prepare` gave up: its deadline passed before the map was ready.
+
+    Attributes
+    ----------
+    shape : (int, int)
+        Rows and columns of the map.
+    overrun : float
+        How late, in s, the call returned past its deadline.
+
+    """
+
+    def __init__(self, shape: Tuple[int, int], overrun: float) -> None:
+        super().__init__(f'the deadline passed while preparing the map of {shape[1]} x '
+                         f'{shape[0]} cells (its distance transform)')
+        self.shape = shape
+        self.overrun = overrun
+
+
 class PreparedMap:
     """
     An occupancy map with its distance transform, made once and planned on many times.
 
-    Building it costs the distance transform (about 0.2 s for a million cells); the node
-    builds it when a map arrives and every plan reuses it.
+    Building it costs the distance transform (measured by ``make bench-maps``: about 0.1 s
+    for 1,000 x 1,700 cells); the node builds it when a map arrives and every plan reuses
+    it. :meth:`prepare` builds it under a deadline.
 
     Parameters
     ----------
     grid : OccupancyMap
         The map.
 
+    Attributes
+    ----------
+    grid : OccupancyMap
+        The map.
+    occupied : ndarray of bool, shape (rows + 2, cols + 2)
+        The map framed by a ring of occupied cells (outside the map is occupied); the
+        *framed* cell ``(r, c)`` is the map's cell ``(r - 1, c - 1)``.
+    boundary : ndarray of bool, shape (rows + 2, cols + 2)
+        Framed cells that are occupied and have a free 8-neighbour.
+    distance : ndarray of float32, shape (rows + 2, cols + 2)
+        Distance in m from each framed cell's centre to the nearest occupied centre
+        (:func:`~apf_dwa_planner.core.distance.nearest_occupied`: exact, rounded to float32).
+    rounding : float
+        A bound in m of the rounding of ``distance`` (``|distance - exact| <= rounding``
+        everywhere), which lower bounds subtract.
+    nearest_row, nearest_col : ndarray of int16 (int32 beyond 32,765 cells a side)
+        Framed row and column of a nearest occupied cell of each framed cell (the cell
+        itself when occupied).
+
     """
 
+    grid: OccupancyMap
+    occupied: BoolArray
+    boundary: BoolArray
+    distance: npt.NDArray[np.float32]
+    rounding: float
+    nearest_row: npt.NDArray[np.integer]
+    nearest_col: npt.NDArray[np.integer]
+
     def __init__(self, grid: OccupancyMap) -> None:
+        self._build(grid, None)
+
+    @classmethod
+    def prepare(cls, grid: OccupancyMap, deadline: Optional[float] = None) -> 'PreparedMap':
+        """
+        Build the prepared map, giving up once ``time.perf_counter()`` passes ``deadline``.
+
+        Without a deadline this is the constructor. With one, the work runs in a worker
+        thread (scipy's transform releases the GIL, so the caller's clock keeps running) and
+        the call returns as soon as the map is ready or the deadline passes, whichever comes
+        first. A deadline already past raises at once, before any work.
+
+        Parameters
+        ----------
+        grid : OccupancyMap
+            The map.
+        deadline : float, optional
+            A :func:`time.perf_counter` value.
+
+        Returns
+        -------
+        PreparedMap
+            The same arrays as ``PreparedMap(grid)``.
+
+        Raises
+        ------
+        PreparationTimeout
+            When the deadline passed first. The abandoned worker stops at its next check
+            (before each window of the transform, so after at most one window: a few
+            hundred rows of the map, tens of ms on the largest maps, or one transform of the
+            whole map in the rare case :mod:`~apf_dwa_planner.core.distance` falls back to
+            it); it is a daemon thread, keeps nothing, and its arrays are freed when it
+            stops. Nothing is cached: the next call starts again.
+        Exception
+            Whatever the constructor raises, re-raised in the caller's thread.
+
+        """
+        if deadline is None:
+            return cls(grid)
+        shape = grid.shape
+        late = time.perf_counter() - deadline
+        if late >= 0.0:
+            raise PreparationTimeout(shape, late)
+        stop = threading.Event()
+        done = threading.Event()
+        box: Dict[str, Any] = {}
+        prepared = cls.__new__(cls)
+
+        def work() -> None:
+            try:
+                prepared._build(grid, stop.is_set)
+                box['ok'] = True
+            except BaseException as error:             # handed to the caller below
+                box['error'] = error
+            finally:
+                done.set()
+
+        threading.Thread(target=work, name='prepare-map', daemon=True).start()
+        if not done.wait(max(0.0, deadline - time.perf_counter())):
+            stop.set()
+            raise PreparationTimeout(shape, time.perf_counter() - deadline)
+        if 'error' in box:
+            raise box['error']
+        return prepared
+
+    def _build(self, grid: OccupancyMap, cancelled: Optional[Callable[[], bool]]) -> None:
+        """Make the arrays (see the class); ``cancelled`` as for ``nearest_occupied``."""
         self.grid = grid
         rows, cols = grid.shape
         framed = np.ones((rows + 2, cols + 2), dtype=bool)     # outside the map: occupied
@@ -222,12 +339,9 @@ class PreparedMap:
         self.occupied = framed
         self.boundary = framed & _dilate8(~framed)
         index_type = np.int16 if max(rows, cols) + 2 < 32767 else np.int32
-        distance, nearest = edt_indices(framed, np.float32, index_type)
-        distance *= np.float32(grid.resolution)
-        self.distance = distance
-        # In float32 the distance is rounded twice (the square root, the scaling), each by
-        # at most half an ulp: lower bounds give up two ulps of the largest value.
-        largest = float(distance.max()) if distance.size else 0.0
+        self.distance, self.nearest_row, self.nearest_col = nearest_occupied(
+            framed, grid.resolution, index_type, cancelled)
+        # Each distance is within 3 * 2**-24 of its exact value relative to itself
+        # (nearest_occupied): lower bounds give up 2**-22 of the largest.
+        largest = float(self.distance.max())
         self.rounding = largest * 2.0 ** -22 + 1e-12
-        self.nearest_row = nearest[0]
-        self.nearest_col = nearest[1]
