@@ -25,6 +25,10 @@
   <!-- The exact distance transform of occupancy maps (scipy.ndimage), in the core. -->
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- Pillow reads and writes the PGM/PNG/BMP images of map_server maps (the map files that
+       apf-dwa-plan reads); map_server's rules for the pixels (thresholds, negate, modes)
+       are the package's. -->
+  <exec_depend>python3-pil</exec_depend>
   <!-- The demo executable: its pictures and the installed config it looks up. -->
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>ament_index_python</exec_depend>

@@ -23,8 +23,10 @@ setup(
     package_data={'apf_dwa_planner.tools': ['data/*.yaml', 'data/*.pgm']},
     # numpy: every array of the core. scipy: the exact distance transform of maps
     # (scipy.ndimage.distance_transform_edt), compiled and kept up by scipy rather than
-    # written again here. pyyaml: configuration and map YAML files.
-    install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml'],
+    # written again here. pyyaml: configuration and map YAML files. Pillow: the PGM, PNG and
+    # BMP images of map_server maps (the tools' --map), read and written by a maintained
+    # codec; map_server's rules for the pixels stay ours (tools/map_io.py).
+    install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml', 'pillow'],
     extras_require={
         'plot': ['matplotlib'],
         'test': ['pytest', 'hypothesis', 'pyyaml'],

@@ -24,7 +24,7 @@ RULES = {
                             'nav_msgs', 'rcl_interfaces', 'std_msgs', 'std_srvs',
                             'visualization_msgs'},
             'layers': {'core', 'ros'}, 'ros_modules': None},
-    'tools': {'third_party': {'numpy', 'yaml', 'matplotlib', 'ament_index_python'},
+    'tools': {'third_party': {'numpy', 'yaml', 'matplotlib', 'PIL', 'ament_index_python'},
               'layers': {'core', 'tools', 'ros'},
               'ros_modules': {'client', 'parameters', 'descriptors'}},
 }

@@ -9,9 +9,10 @@ The tools layer: everything a user or a developer runs around the planner, but n
   :mod:`~apf_dwa_planner.tools.demo_maps` (the map scenes).
 * :mod:`~apf_dwa_planner.tools.plotting`: paper-style pictures of plans, with
   :mod:`~apf_dwa_planner.tools.map_layer` (the occupancy grid under the paths).
-* :mod:`~apf_dwa_planner.tools.map_io`: map_server maps (YAML + PGM/PNG) read by map_server's
-  rules, with :mod:`~apf_dwa_planner.tools.images` (the image codecs, no imaging library);
-  the example office map in ``tools/data``.
+* :mod:`~apf_dwa_planner.tools.map_io`: map_server maps (YAML + PGM/PNG/BMP) read by
+  map_server's rules, with :mod:`~apf_dwa_planner.tools.images` (the images, read by Pillow)
+  and :mod:`~apf_dwa_planner.tools.map_save` (written as map_saver does); the example office
+  map in ``tools/data``.
 * :mod:`~apf_dwa_planner.tools.scene_io`: scene files (YAML, JSON) and the one validation of
   planner parameter overrides (:func:`~apf_dwa_planner.tools.scene_io.planner_config`).
 * :mod:`~apf_dwa_planner.tools.scenes`, :mod:`~apf_dwa_planner.tools.reference` (with

@@ -1,5 +1,5 @@
 """
-map_server maps (a YAML file and its PGM, PPM or PNG image) read by map_server's rules.
+map_server maps (a YAML file and its PGM, PNG or BMP image) read by map_server's rules.
 
 :func:`load_map` reads a map the way ROS 2 Nav2's ``nav2_map_server`` does (``loadMapYaml``
 and ``loadMapFromFile`` of ``map_io.cpp``) and returns a :class:`MapFile`: the
@@ -19,8 +19,10 @@ occupied_thresh <= 1``.
 
 The pixels
 ----------
-Nav2 decodes with GraphicsMagick on 16-bit quanta (:mod:`~apf_dwa_planner.tools.images`
-gives the same numbers); per pixel:
+Nav2 decodes with GraphicsMagick on 16-bit quanta; :mod:`~apf_dwa_planner.tools.images`
+reads the image with Pillow and gives the same numbers for every image map_saver writes (the
+rare kinds it rounds to 8 bits a sample are listed there). The rules are this module's; per
+pixel:
 
 * ``shade`` is the mean of R, G and B over 65535 (grey counts as R = G = B); in trinary mode
   an image with alpha (grey + alpha, RGBA, ``tRNS``) averages the opacity in as a fourth
@@ -345,7 +347,7 @@ def decode_occupancy(image_path: PathLike, *, mode: str = 'trinary', negate: boo
     Parameters
     ----------
     image_path : str or os.PathLike
-        PGM, PPM or PNG file.
+        PGM, PPM, PBM, PNG or BMP file.
     mode : {'trinary', 'scale', 'raw'}
         How pixels become values.
     negate : bool

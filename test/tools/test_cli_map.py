@@ -210,7 +210,8 @@ def test_bad_map_files_are_one_line(tmp_path, capsys):
     assert 'cannot read map image' in bad_input(capsys, '--map', str(tmp_path / 'lost.yaml'))
     (tmp_path / 'bad.pgm').write_bytes(b'P5\n4 4\n255\n\x00')
     (tmp_path / 'bad.yaml').write_text(text.format('bad.pgm'))
-    assert 'truncated PNM data' in bad_input(capsys, '--map', str(tmp_path / 'bad.yaml'))
+    assert 'is corrupt: image file is truncated' in bad_input(capsys, '--map',
+                                                              str(tmp_path / 'bad.yaml'))
     (tmp_path / 'huge.pgm').write_bytes(b'P5\n6000 5000\n255\n')
     (tmp_path / 'huge.yaml').write_text(text.format('huge.pgm'))
     assert 'larger than' in bad_input(capsys, '--map', str(tmp_path / 'huge.yaml'))

@@ -15,10 +15,30 @@ from apf_dwa_planner.tools.map_io import MapFile
 from apf_dwa_planner.tools.map_io import MapFileError
 from apf_dwa_planner.tools.map_io import read_map_yaml
 from apf_dwa_planner.tools.map_save import save_map
-from apf_dwa_planner.tools.map_save import write_pgm
-from apf_dwa_planner.tools.map_save import write_png
+from apf_dwa_planner.tools.map_save import write_image
 import numpy as np
+from PIL import Image
 import pytest
+
+
+def write_pgm(path, grey):
+    """Write an 8-bit binary PGM (Pillow writes maxval 255)."""
+    write_image(path, grey)
+
+
+def write_png(path, samples, palette=None, **options):
+    """
+    Write a PNG of 8-bit samples (grey, grey + alpha, RGB, RGBA; palette indices).
+
+    16-bit grey from uint16; ``options`` go to Pillow (``transparency``, ``bits``).
+    """
+    samples = np.asarray(samples)
+    image = Image.fromarray(samples.astype(samples.dtype if samples.dtype == np.uint16
+                                           else np.uint8))
+    if palette is not None:
+        image = Image.fromarray(samples.astype(np.uint8), mode='P')
+        image.putpalette(np.asarray(palette, dtype=np.uint8).reshape(-1).tolist())
+    image.save(path, **options)
 
 
 def reference_cell(rgb, alpha, mode, negate, occupied, free):
@@ -100,22 +120,22 @@ def test_colour_and_alpha_follow_the_rules(tmp_path, mode, kind):
         if kind == 'rgba':
             image[..., 3] = rng.choice([0, 200, 255], (h, w))
             alpha = image[..., 3] * 257
-        write_png(path, image, interlace=True)
+        write_png(path, image)
         rgb = image[..., :3] * 257
     elif kind == 'palette':
         palette = rng.integers(0, 256, (7, 3))
         opacity = np.array([255, 0, 30, 255])
         index = rng.integers(0, 7, (h, w))
-        write_png(path, index, bit_depth=4, palette=palette, palette_alpha=opacity)
+        write_png(path, index, palette=palette, bits=4, transparency=bytes(opacity.tolist()))
         rgb = palette[index] * 257
         alpha = np.concatenate([opacity, [255, 255, 255]])[index] * 257
     elif kind == 'grey16':
-        image = rng.integers(0, 65536, (h, w))
-        write_png(path, image, bit_depth=16)
+        image = rng.integers(0, 65536, (h, w)).astype(np.uint16)
+        write_png(path, image)
         rgb = np.repeat(image[..., None], 3, axis=2)
     else:
         image = rng.integers(0, 4, (h, w, 3)) * 60
-        write_png(path, image, transparent=(60, 0, 120))
+        write_png(path, image, transparency=(60, 0, 120))
         rgb = image * 257
         alpha = np.where((image == [60, 0, 120]).all(axis=2), 0, 255) * 257
     got = decode_occupancy(path, mode=mode, occupied_thresh=0.6, free_thresh=0.3)
@@ -143,9 +163,9 @@ def test_row_zero_is_the_bottom_of_the_image(tmp_path):
     assert abs(centre - corner) < 1e-12
 
 
-@pytest.mark.parametrize('image_format', ['pgm', 'png'])
+@pytest.mark.parametrize('image_format', ['pgm', 'png', 'bmp'])
 def test_trinary_round_trip(tmp_path, image_format):
-    """save_map then load_map gives the values back, in PGM and in PNG."""
+    """save_map then load_map gives the values back, in PGM, PNG and BMP."""
     grid = np.random.default_rng(4).choice(np.array([-1, 0, 100], dtype=np.int8), (37, 53))
     image = save_map(tmp_path / 'm.yaml', grid, resolution=0.1, origin=(0.5, 0.25, 0.0),
                      image_format=image_format)
@@ -169,7 +189,7 @@ def test_scale_and_raw_round_trips(tmp_path):
     save_map(tmp_path / 's.yaml', grid, resolution=0.1, origin=(0, 0, 0), mode='scale',
              image_format='png', occupied_thresh=1.0, free_thresh=0.0)
     np.testing.assert_array_equal(load_map(tmp_path / 's.yaml').values, grid)
-    for image_format in ('pgm', 'png'):
+    for image_format in ('pgm', 'png', 'bmp'):
         save_map(tmp_path / f'r{image_format}.yaml', grid, resolution=0.1, origin=(0, 0, 0),
                  mode='raw', image_format=image_format)
         np.testing.assert_array_equal(load_map(tmp_path / f'r{image_format}.yaml').values, grid)
@@ -249,7 +269,7 @@ def test_bad_yaml_files(tmp_path):
 def test_a_bad_image_is_a_map_file_error(tmp_path):
     """An image that is no image fails the map with the image's name."""
     (tmp_path / 'x.pgm').write_bytes(b'not an image')
-    with pytest.raises(MapFileError, match="x.pgm' is not a PGM, PPM or PNG"):
+    with pytest.raises(MapFileError, match="x.pgm' is not a PGM, PPM, PBM, PNG or BMP"):
         load_map(write_yaml(tmp_path, 'x.pgm'))
 
 
