@@ -8,6 +8,12 @@
 #                QUICK=1 for a smoke run of a few seconds)
 #   make bench-compare  the headline figures of issue 8 before the core rewrite (0bb6da3, or
 #                BASE=<git revision>) and now, side by side (out/bench/compare.txt)
+#   make bench-astar  pyastar2d (an optional extra, installed into .venv from
+#                bench/requirements-astar.txt) beside our plan() on the bench's maps
+#                (out/bench/astar.json; QUICK=1 for three small maps)
+#   make bench-prep  the preparation of the 1,000 x 1,700 and 4,000 x 4,000 maps in fresh
+#                processes: medians, ratios to a reference, memory (out/bench/prep.json;
+#                PREP_BASE=<git revision> measures that revision too, alternated)
 #   make venv    only set up .venv: ROS 2 Jazzy Python wheels and tools from PyPI, then this
 #                package as an editable install (edits need no reinstall)
 #   make clean   remove build output, caches and out/ (keeps .venv); `make distclean` also .venv
@@ -29,7 +35,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE
 # start-up variables) must not mix its Python packages and libraries into it.
 unexport PYTHONPATH AMENT_PREFIX_PATH LD_LIBRARY_PATH _ROS_WHEELS_BOOTSTRAP_COMPLETE
 
-.PHONY: demo test bench bench-maps bench-compare venv clean distclean
+.PHONY: demo test bench bench-maps bench-compare bench-astar bench-prep venv clean distclean
 
 demo: venv
 	MPLBACKEND=Agg $(VENV_PYTHON) -m apf_dwa_planner.tools.demo
@@ -50,6 +56,13 @@ bench-maps: venv
 BASE ?= 0bb6da3
 bench-compare: venv
 	MPLBACKEND=Agg $(VENV_PYTHON) bench/compare.py --base $(BASE)
+
+bench-astar: venv
+	$(VENV_PYTHON) -m pip install --quiet --disable-pip-version-check -r bench/requirements-astar.txt
+	MPLBACKEND=Agg $(VENV_PYTHON) bench/astar_compare.py $(if $(QUICK),--quick)
+
+bench-prep: venv
+	$(VENV_PYTHON) bench/map_prep.py $(if $(PREP_BASE),--base $(PREP_BASE))
 
 venv: $(STAMP)
 

@@ -19,13 +19,23 @@ a 300 MB process starts at 300 MB), which would hide any growth below the parent
 Without ``/proc`` it falls back to ``ru_maxrss``. ``tracemalloc``'s peak of one more, untimed
 preparation is printed beside it as a check (it sees numpy's allocations only, whether
 touched or not, and slows allocation-heavy code).
+
+Each worker also times a fixed reference, :func:`reference_work` (numpy sorting 2**22
+floats, the median of five), after its runs: the machine's speed varies by tens of percent
+between runs, so the figures to quote are the ratios ready / reference of one run.
+``python bench/map_prep.py [--base REV]`` (``make bench-prep``) measures both maps of the issue
+that way, and with ``--base`` the same in a checkout of another revision, alternated process
+by process (``git archive`` of it in a temporary folder, its ``bench/maps.py`` as the
+worker), and prints them side by side; the figures go to ``out/bench/prep.json``.
 """
 
 from __future__ import annotations
 
+import argparse
 import array
 import gc
 import json
+import os
 from pathlib import Path
 import resource
 import subprocess
@@ -33,11 +43,15 @@ import sys
 import tempfile
 import time
 import tracemalloc
-from typing import Any, Dict, List, Tuple
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from apf_dwa_planner.core.grid import OccupancyMap
 from apf_dwa_planner.core.grid import PreparedMap
 from apf_dwa_planner.tools import maps as map_tools
+from common import fmt
+from common import out_dir
+from common import REPO_ROOT
+from common import table
 import numpy as np
 
 SMALL_SIZE = (1000, 1700)
@@ -56,6 +70,17 @@ def big_values(size: Tuple[int, int] = BIG_SIZE) -> Tuple[np.ndarray, float]:
     tile = map_tools.office(4, 50.0, 40.0, 0.05).values
     reps = (-(-rows // tile.shape[0]), -(-cols // tile.shape[1]))
     return np.ascontiguousarray(np.tile(tile, reps)[:rows, :cols]), 0.05
+
+
+def reference_work() -> float:
+    """Return the median time in s of five numpy sorts of the same 2**22 floats."""
+    values = np.random.default_rng(0).random(1 << 22)
+    times = []
+    for _ in range(5):
+        t0 = time.perf_counter()
+        np.sort(values)
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))
 
 
 def _ready_once(data: array.array, rows: int, cols: int, resolution: float
@@ -101,7 +126,8 @@ def prep_worker(path: str, resolution: float, repeats: int) -> Dict[str, Any]:
         ``convert_s`` and ``prepare_s`` (one per run), ``baseline_mb``, ``peak_mb`` and
         ``growth_mb`` (the resident set before and its peak after the first run, MiB; see
         :func:`_resident`), ``memory_source``, ``kept_mb`` (the arrays
-        the prepared map keeps) and ``tracemalloc_mb`` (peak of one more, untimed run).
+        the prepared map keeps), ``tracemalloc_mb`` (peak of one more, untimed run) and
+        ``reference_s`` (:func:`reference_work`, after the runs).
 
     """
     values = np.load(path)
@@ -128,8 +154,41 @@ def prep_worker(path: str, resolution: float, repeats: int) -> Dict[str, Any]:
     traced = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     out.update(baseline_mb=baseline, peak_mb=peak, growth_mb=peak - baseline,
-               kept_mb=kept / 2 ** 20, tracemalloc_mb=traced / 2 ** 20)
+               kept_mb=kept / 2 ** 20, tracemalloc_mb=traced / 2 ** 20,
+               reference_s=reference_work())
     return out
+
+
+def _worker(path: Path, resolution: float, repeats: int, entry: Path = ENTRY,
+            tree: Optional[Path] = None) -> Dict[str, Any]:
+    """Run :func:`prep_worker` once in a fresh process (the code of ``tree`` if given)."""
+    env = dict(os.environ)
+    if tree is not None:
+        env['PYTHONPATH'] = os.pathsep.join([str(tree), env.get('PYTHONPATH', '')])
+    proc = subprocess.run([sys.executable, str(entry), '--prep-worker', str(path),
+                           '--resolution', repr(resolution), '--repeats', str(repeats)],
+                          capture_output=True, text=True, env=env)
+    if proc.returncode != 0:
+        raise RuntimeError(f'the preparation worker failed: {proc.stderr.strip()[-400:]}')
+    result: Dict[str, Any] = json.loads(proc.stdout.strip().splitlines()[-1])
+    return result
+
+
+def _combine(runs: List[Dict[str, Any]], size: Tuple[int, int]) -> Dict[str, Any]:
+    """Return the figures of :func:`measure_ready` from the workers' results."""
+    res = dict(runs[0])
+    ready = [[c + p for c, p in zip(r['convert_s'], r['prepare_s'])] for r in runs]
+    res.update(size=size, processes=len(runs), cold_s=[r[0] for r in ready],
+               warm_s=[t for r in ready for t in r[1:]],
+               growth_mb=max(r['growth_mb'] for r in runs),
+               convert_s=[c for r in runs for c in r['convert_s']],
+               prepare_s=[p for r in runs for p in r['prepare_s']])
+    res.update(ready_median_s=float(np.median(res['cold_s'])),
+               convert_median_s=float(np.median(res['convert_s'])))
+    if all('reference_s' in r for r in runs):
+        res['reference_s'] = float(np.median([r['reference_s'] for r in runs]))
+        res['ready_over_reference'] = res['ready_median_s'] / res['reference_s']
+    return res
 
 
 def measure_ready(values: np.ndarray, resolution: float, processes: int, repeats: int
@@ -146,30 +205,84 @@ def measure_ready(values: np.ndarray, resolution: float, processes: int, repeats
     dict
         The first worker's figures (memory: the largest growth of all), ``cold_s`` and
         ``warm_s`` (ready = conversion + preparation, in s), ``ready_median_s`` (median of
-        ``cold_s``), ``convert_median_s``, ``size`` (cols, rows).
+        ``cold_s``), ``convert_median_s``, ``size`` (cols, rows), ``reference_s`` (median
+        of the workers' :func:`reference_work`) and ``ready_over_reference``.
 
     """
-    runs: List[Dict[str, Any]] = []
+    return compare_ready(values, resolution, processes, repeats, [None])[0]
+
+
+def compare_ready(values: np.ndarray, resolution: float, processes: int, repeats: int,
+                  trees: Sequence[Optional[Path]]) -> List[Dict[str, Any]]:
+    """
+    :func:`measure_ready` for the code of each of ``trees`` (None: this one), alternated.
+
+    Process ``k`` of every tree runs before process ``k + 1`` of any, so that a change of the
+    machine's speed during the run falls on all of them alike. A worker of a revision without
+    :func:`reference_work` gets it timed in this process right after it.
+    """
+    runs: List[List[Dict[str, Any]]] = [[] for _ in trees]
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / 'map.npy'
         np.save(path, values)
         for _ in range(max(1, processes)):
-            proc = subprocess.run([sys.executable, str(ENTRY),
-                                   '--prep-worker', str(path), '--resolution',
-                                   repr(resolution), '--repeats', str(repeats)],
-                                  capture_output=True, text=True)
-            if proc.returncode != 0:
-                raise RuntimeError(f'the preparation worker failed: '
-                                   f'{proc.stderr.strip()[-400:]}')
-            runs.append(json.loads(proc.stdout.strip().splitlines()[-1]))
-    res = dict(runs[0])
-    ready = [[c + p for c, p in zip(r['convert_s'], r['prepare_s'])] for r in runs]
+            for k, tree in enumerate(trees):
+                entry = ENTRY if tree is None else tree / 'bench' / 'maps.py'
+                run = _worker(path, resolution, repeats, entry, tree)
+                if 'reference_s' not in run:           # an older worker: timed here instead
+                    run['reference_s'] = reference_work()
+                runs[k].append(run)
     rows, cols = values.shape
-    res.update(size=(cols, rows), processes=len(runs), cold_s=[r[0] for r in ready],
-               warm_s=[t for r in ready for t in r[1:]],
-               growth_mb=max(r['growth_mb'] for r in runs),
-               convert_s=[c for r in runs for c in r['convert_s']],
-               prepare_s=[p for r in runs for p in r['prepare_s']])
-    res.update(ready_median_s=float(np.median(res['cold_s'])),
-               convert_median_s=float(np.median(res['convert_s'])))
-    return res
+    return [_combine(r, (cols, rows)) for r in runs]
+
+
+def _checkout(revision: str, folder: Path) -> Path:
+    """Extract ``revision`` of this repository into ``folder`` (``git archive``)."""
+    archive = subprocess.run(['git', '-C', str(REPO_ROOT), 'archive', '--format=tar', revision],
+                             capture_output=True, check=True)
+    subprocess.run(['tar', '-x', '-C', str(folder)], input=archive.stdout, check=True)
+    return folder
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Command line: ``python bench/map_prep.py [--base REV] [--processes N] [--out DIR]``."""
+    parser = argparse.ArgumentParser(description='The maps of issue 16 ready to plan.')
+    parser.add_argument('--base', default=None, help='also measure this git revision')
+    parser.add_argument('--processes', type=int, default=5, help='fresh processes per map (5)')
+    parser.add_argument('--repeats', type=int, default=3, help='runs per process (3)')
+    parser.add_argument('--out', type=Path, default=None, help='folder of prep.json')
+    args = parser.parse_args(argv)
+    import map_set
+    maps = [('1,000 x 1,700', map_set.warehouse(7, 30.0, 51.0, 0.03).values, 0.03),
+            ('4,000 x 4,000', big_values()[0], 0.05)]
+    with tempfile.TemporaryDirectory() as folder:
+        trees: List[Optional[Path]] = [None]
+        names = ['this tree']
+        if args.base:
+            trees.insert(0, _checkout(args.base, Path(folder)))
+            names.insert(0, args.base)
+        found: Dict[str, Any] = {}
+        rows = []
+        for label, values, resolution in maps:
+            print(f'  {label}: {len(trees)} x {args.processes} processes', flush=True)
+            for name, res in zip(names, compare_ready(values, resolution, args.processes,
+                                                      args.repeats, trees)):
+                found[f'{label} {name}'] = res
+                rows.append([label, name, fmt(res['ready_median_s'], 3),
+                             fmt(min(res['cold_s']), 3),
+                             fmt(float(np.median(res['warm_s'])), 3) if res['warm_s'] else '-',
+                             fmt(1e3 * res['convert_median_s'], 1),
+                             fmt(res.get('ready_over_reference', float('nan')), 2),
+                             fmt(res['growth_mb'], 0), fmt(res['kept_mb'], 0)])
+    print(table(['map', 'code', 'ready s (median cold)', 'min', 'warm median',
+                 'conversion ms', 'ready / reference', 'peak growth MiB', 'kept MiB'], rows))
+    reference = np.median([r['reference_s'] for r in found.values() if 'reference_s' in r])
+    print(f'reference: numpy sort of 2**22 floats, median {1e3 * reference:.1f} ms')
+    path = out_dir(args.out) / 'prep.json'
+    path.write_text(json.dumps(found, indent=1))
+    print(f'  wrote {path}')
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
