@@ -26,7 +26,11 @@ between runs, so the figures to quote are the ratios ready / reference of one ru
 ``python bench/map_prep.py [--base REV]`` (``make bench-prep``) measures both maps of the issue
 that way, and with ``--base`` the same in a checkout of another revision, alternated process
 by process (``git archive`` of it in a temporary folder, its ``bench/maps.py`` as the
-worker), and prints them side by side; the figures go to ``out/bench/prep.json``.
+worker), and prints them side by side; the figures go to ``out/bench/prep.json``. With
+``--deadlines`` it measures instead how late
+:meth:`~apf_dwa_planner.core.grid.PreparedMap.prepare` returns past deadlines of 1 ms to
+0.5 s on both maps (:func:`deadline_sweep`), against the allowance max(2 ms, 5 %) of
+issue 14.
 """
 
 from __future__ import annotations
@@ -46,6 +50,7 @@ import tracemalloc
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from apf_dwa_planner.core.grid import OccupancyMap
+from apf_dwa_planner.core.grid import PreparationTimeout
 from apf_dwa_planner.core.grid import PreparedMap
 from apf_dwa_planner.tools import maps as map_tools
 from common import fmt
@@ -159,6 +164,35 @@ def prep_worker(path: str, resolution: float, repeats: int) -> Dict[str, Any]:
     return out
 
 
+def deadline_sweep(grid: OccupancyMap, budgets: Sequence[float], repeats: int
+                   ) -> Dict[str, Any]:
+    """
+    Call ``PreparedMap.prepare(grid, now + budget)`` ``repeats`` times per budget.
+
+    Returns
+    -------
+    dict
+        ``overrun_ms`` (how late each call that timed out returned), ``within`` (how many of
+        them within max(2 ms, 5 % of the budget)), ``timeouts`` and ``calls``.
+
+    """
+    late: List[float] = []
+    within = calls = 0
+    for budget in budgets:
+        for _ in range(max(1, repeats)):
+            calls += 1
+            t0 = time.perf_counter()
+            try:
+                PreparedMap.prepare(grid, t0 + budget)
+                continue
+            except PreparationTimeout:
+                overrun = time.perf_counter() - t0 - budget
+            late.append(1e3 * overrun)
+            within += overrun <= max(0.002, 0.05 * budget)
+            time.sleep(0.1)                  # the abandoned worker stops before the next
+    return {'overrun_ms': late, 'within': within, 'timeouts': len(late), 'calls': calls}
+
+
 def _worker(path: Path, resolution: float, repeats: int, entry: Path = ENTRY,
             tree: Optional[Path] = None) -> Dict[str, Any]:
     """Run :func:`prep_worker` once in a fresh process (the code of ``tree`` if given)."""
@@ -251,10 +285,25 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser.add_argument('--processes', type=int, default=5, help='fresh processes per map (5)')
     parser.add_argument('--repeats', type=int, default=3, help='runs per process (3)')
     parser.add_argument('--out', type=Path, default=None, help='folder of prep.json')
+    parser.add_argument('--deadlines', action='store_true',
+                        help='how late PreparedMap.prepare returns past its deadline')
     args = parser.parse_args(argv)
     import map_set
     maps = [('1,000 x 1,700', map_set.warehouse(7, 30.0, 51.0, 0.03).values, 0.03),
             ('4,000 x 4,000', big_values()[0], 0.05)]
+    if args.deadlines:
+        budgets = (0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5)
+        lines = []
+        for label, values, resolution in maps:
+            grid = OccupancyMap.from_values(values, resolution, (0.0, 0.0, 0.0))
+            res = deadline_sweep(grid, budgets, args.repeats)
+            late = np.array(res['overrun_ms'])
+            lines.append([label, f"{res['timeouts']} of {res['calls']}",
+                          fmt(float(np.median(late)), 2), fmt(float(np.percentile(late, 90)), 2),
+                          fmt(float(late.max()), 2), f"{res['within']} of {res['timeouts']}"])
+        print(table(['map', 'timed out', 'overrun median ms', 'p90', 'max',
+                     'within max(2 ms, 5 %)'], lines))
+        return 0
     with tempfile.TemporaryDirectory() as folder:
         trees: List[Optional[Path]] = [None]
         names = ['this tree']

@@ -40,6 +40,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
+import os
+import sys
 import threading
 import time
 from typing import Any, Callable, Dict, Optional, Sequence, Tuple
@@ -222,6 +224,18 @@ class PreparationTimeout(TimeoutError):
         self.overrun = overrun
 
 
+def _step_aside() -> None:
+    """Raise the calling thread's nice value by 10 (Linux only; threads it starts inherit it)."""
+    if not sys.platform.startswith('linux'):
+        return
+    try:
+        thread = threading.get_native_id()
+        nice = os.getpriority(os.PRIO_PROCESS, thread)
+        os.setpriority(os.PRIO_PROCESS, thread, min(19, nice + 10))
+    except OSError:                                # not allowed here: run as it is
+        pass
+
+
 class PreparedMap:
     """
     An occupancy map with its distance transform, made once and planned on many times.
@@ -275,7 +289,11 @@ class PreparedMap:
         Without a deadline this is the constructor. With one, the work runs in a worker
         thread (scipy's transform releases the GIL, so the caller's clock keeps running) and
         the call returns as soon as the map is ready or the deadline passes, whichever comes
-        first. A deadline already past raises at once, before any work.
+        first. A deadline already past raises at once, before any work. The call returns
+        late by the time its thread takes to wake and take the GIL back (``python
+        bench/map_prep.py --deadlines`` measures it); on Linux the worker and the
+        transform's threads run at a nice value 10 above the caller's, so that on a busy
+        machine the caller, not the work it abandons, gets a core at its deadline.
 
         Parameters
         ----------
@@ -315,6 +333,7 @@ class PreparedMap:
 
         def work() -> None:
             try:
+                _step_aside()
                 prepared._build(grid, stop.is_set)
                 box['ok'] = True
             except BaseException as error:             # handed to the caller below
