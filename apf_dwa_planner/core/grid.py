@@ -52,8 +52,8 @@ import numpy as np
 import numpy.typing as npt
 
 MAX_CELLS = 25_000_000
-"""Largest map in cells (5,000 x 5,000); a larger one is refused (the distance transform
-needs about 40 bytes a cell)."""
+"""Largest map in cells (5,000 x 5,000); a larger one is refused (a prepared map keeps about
+11 bytes a cell and needs about 17 at its peak, as ``make bench-prep`` measures)."""
 
 Origin = Tuple[float, float, float]
 """Pose of the map's corner: x and y in m, yaw in rad."""
