@@ -7,12 +7,13 @@ transform is scipy's exact Euclidean feature transform
 algorithm, in C), run on strips of the grid and checked:
 
 * **Strips.** The grid is cut into strips of :data:`STRIP_ROWS` rows; each is transformed
-  with :data:`HALO_ROWS` rows above and below it (its *window*). scipy takes about 30 ns a
-  cell on such a window against 60 to 80 ns on a whole 4,000 x 4,000 grid, whose working
-  set leaves the cache, so the overlap costs less than it saves. Each window is handed to
-  scipy transposed (a view, no copy), so that its passes run along the rows as they lie in
-  memory (about 1.4 times faster on large windows). Up to :data:`WORKERS` threads
-  transform windows at once (scipy and numpy release the GIL while they work).
+  with :data:`HALO_ROWS` rows above and below it (its *window*). On a window of a few
+  hundred rows scipy's working set stays in the processor's cache, and it takes much less
+  time a cell than on a whole 4,000 x 4,000 grid, so the overlap costs less than it saves
+  (``make bench-prep PREP_BASE=<revision>`` compares the whole preparation with an older
+  one). Each window is handed to scipy transposed (a view, no copy), so that its passes run
+  along the rows as they lie in memory, which is faster again. Up to :data:`WORKERS`
+  threads transform windows at once (scipy and numpy release the GIL while they work).
 * **Exact, checked.** A window holds every occupied cell of its own rows. An occupied cell
   outside it lies beyond the first or the last row of the window, at least ``g`` rows from
   a cell of the strip (``g``: the rows from the cell to the first row outside, on each side

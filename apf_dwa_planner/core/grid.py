@@ -240,7 +240,7 @@ class PreparedMap:
     """
     An occupancy map with its distance transform, made once and planned on many times.
 
-    Building it costs the distance transform (measured by ``make bench-maps``: about 0.1 s
+    Building it costs the distance transform (``make bench-prep`` measures it: about 0.1 s
     for 1,000 x 1,700 cells); the node builds it when a map arrives and every plan reuses
     it. :meth:`prepare` builds it under a deadline.
 
@@ -264,7 +264,7 @@ class PreparedMap:
     rounding : float
         A bound in m of the rounding of ``distance`` (``|distance - exact| <= rounding``
         everywhere), which lower bounds subtract.
-    nearest_row, nearest_col : ndarray of int16 (int32 beyond 32,765 cells a side)
+    nearest_row, nearest_col : ndarray of int16 (int32 beyond 32,764 cells a side)
         Framed row and column of a nearest occupied cell of each framed cell (the cell
         itself when occupied).
 
