@@ -141,9 +141,13 @@ class RawPath:
     def check_time(self) -> None:
         """Raise the ``TIMEOUT`` failure once the deadline has passed."""
         if time.perf_counter() > self.deadline:
-            raise Failure(PlanStatus.TIMEOUT,
-                          f'planning exceeded timeout = {self.timeout:g} s after '
-                          f'{len(self.points) - 1} steps; {self.closest()}')
+            raise self.timed_out()
+
+    def timed_out(self) -> Failure:
+        """Return the ``TIMEOUT`` failure, with the steps walked and the closest approach."""
+        return Failure(PlanStatus.TIMEOUT,
+                       f'planning exceeded timeout = {self.timeout:g} s after '
+                       f'{len(self.points) - 1} steps; {self.closest()}')
 
     def array(self) -> FloatArray:
         """Return the raw path as an array of shape (N, 2) in m."""

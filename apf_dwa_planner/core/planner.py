@@ -80,6 +80,7 @@ from apf_dwa_planner.core.geometry import format_point
 from apf_dwa_planner.core.geometry import in_bounds
 from apf_dwa_planner.core.geometry import path_length
 from apf_dwa_planner.core.grid import OccupancyMap
+from apf_dwa_planner.core.grid import PreparationTimeout
 from apf_dwa_planner.core.grid import PreparedMap
 from apf_dwa_planner.core.gridfield import GridField
 from apf_dwa_planner.core.ledger import Failure
@@ -248,7 +249,16 @@ def plan(start: ArrayLike, goal: ArrayLike, obstacles: ArrayLike = (),
     if grid is None:
         field = DiscField(obs, reach, skin)
     else:
-        prepared = grid if isinstance(grid, PreparedMap) else PreparedMap(grid)
+        if isinstance(grid, PreparedMap):
+            prepared = grid
+        else:
+            try:
+                prepared = PreparedMap.prepare(grid, t0 + config.timeout)
+            except PreparationTimeout as late:
+                return _failure(PlanStatus.TIMEOUT,
+                                f'planning exceeded timeout = {config.timeout:g} s while '
+                                f'preparing the map ({late}); prepare it once with '
+                                f'PreparedMap and plan on that', method, t0)
         field = GridField(prepared, reach, skin, obs,
                           safety_reach=config.safety_margin + (BRIDGE_STEPS + 1) * step)
         problem = _check_map(start_xy, goal_xy, field, config)
@@ -265,11 +275,10 @@ def plan(start: ArrayLike, goal: ArrayLike, obstacles: ArrayLike = (),
     except Failure as failure:
         return _failure(failure.status, failure.message, method, t0, path.array(),
                         path.work, escapes)
-    except DeadlineExceeded:                # a shortening inside an escape ran out of time
-        return _failure(PlanStatus.TIMEOUT,
-                        f'planning exceeded timeout = {config.timeout:g} s after '
-                        f'{path.steps} steps; {path.closest()}',
-                        method, t0, path.array(), path.work, escapes)
+    except DeadlineExceeded:                # a shortening inside the walk ran out of time
+        overdue = path.timed_out()
+        return _failure(overdue.status, overdue.message, method, t0, path.array(), path.work,
+                        escapes)
     raw = path.array()
     iterations = path.work
     try:

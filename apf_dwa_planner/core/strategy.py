@@ -33,6 +33,7 @@ from apf_dwa_planner.core.result import Fallback
 from apf_dwa_planner.core.result import MinimumReason
 from apf_dwa_planner.core.result import Route
 from apf_dwa_planner.core.result import Side
+from apf_dwa_planner.core.shortening import DeadlineExceeded
 
 
 @dataclass
@@ -143,7 +144,10 @@ def escape_once(walker: ApfWalker, strategy: EscapeStrategy, reason: MinimumReas
                           route=strategy.route)
     try:
         try:
-            run = strategy.escape(record)
+            try:
+                run = strategy.escape(record)
+            except DeadlineExceeded:             # a shortening inside the escape
+                raise path.timed_out() from None
         except Failure as failure:
             record.fallback = record.fallback or strategy.fallback
             if not failure.verdict:

@@ -121,7 +121,8 @@ def test_out_of_range_raises_naming_field_and_value(name, value, text):
     ('k_att', 1e-9), ('k_att', 1e6), ('k_rep', 0.0), ('step_size', 1e-4), ('rho_0', 1e-3),
     ('d_0', 1e3), ('dist_max', 1e-3), ('safety_margin', 0.0), ('safety_margin', 10.0),
     ('num_candidates', 8), ('max_iterations', 1), ('timeout', 1e-4),
-    ('oscillation_window', 2), ('shortening', 'farthest'), ('shortening', 'optimal'), ('shortening', 'paper'),
+    ('oscillation_window', 2), ('shortening', 'farthest'), ('shortening', 'optimal'),
+    ('shortening', 'paper'),
 ])
 def test_range_limits_are_inclusive(name, value):
     """The documented limits themselves are accepted."""

@@ -542,3 +542,30 @@ def test_array_method_does_not_raise():
     """
     result = plan((0.0, 0.0), (1.0, 1.0), [], PlannerConfig(), np.array(['a', 'b']))
     assert_typed_failure(result, PlanStatus.INVALID_INPUT)
+
+
+def test_an_unprepared_map_takes_the_deadline():
+    """A map too big to prepare within timeout gives TIMEOUT, with a hint, and no path."""
+    from apf_dwa_planner.core.grid import OccupancyMap
+    cells = np.zeros((3000, 3000), dtype=bool)
+    cells[1000:2000, 1500] = True
+    grid = OccupancyMap(cells, 0.05, (0.0, 0.0, 0.0))
+    result = plan((10.0, 75.0), (140.0, 75.0), (), PlannerConfig(timeout=1e-4), grid=grid)
+    assert_typed_failure(result, PlanStatus.TIMEOUT)
+    assert 'while preparing the map' in result.message and 'PreparedMap' in result.message
+
+
+def test_a_deadline_inside_an_escape_is_a_timeout(monkeypatch):
+    """A deadline met inside the navigation escape's pull is a TIMEOUT, never an exception."""
+    import apf_dwa_planner.core.navigation as navigation
+    from apf_dwa_planner.core.shortening import DeadlineExceeded
+
+    def late(*args, **kwargs):
+        raise DeadlineExceeded()
+
+    monkeypatch.setattr(navigation, 'shortcut_indices', late)
+    from apf_dwa_planner.tools.maps import room_with_door
+    scene = room_with_door()
+    result = plan(scene.start, scene.goal, (), PlannerConfig(), grid=scene.occupancy())
+    assert_typed_failure(result, PlanStatus.TIMEOUT)
+    assert len(result.raw_path) >= 1 and result.escapes
