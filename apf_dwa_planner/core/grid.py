@@ -17,6 +17,11 @@ The model (how a grid becomes obstacles)
   neighbour): the discs of the other cells lie inside the occupied squares around them.
 * **Outside is occupied.** The map is framed by a ring of occupied cells, so the plan keeps
   the margin from the map's edge too, and a start or goal outside the map is out of bounds.
+* **Unknown beside a wall is a wall** (:func:`unknown_beside_walls`). When unknown cells are
+  free (``unknown_is_obstacle`` false, the setting for exploration), an unknown cell that
+  touches an occupied cell (one of its 8 neighbours) is occupied all the same: it is the
+  hidden side of a wall seen from one side, and a path rounding the wall's end keeps the
+  margin from it instead of cutting into the side that no sensor has seen yet.
 * **Repulsion from the nearest obstacle.** The repulsive field is Khatib's, as for discs,
   ``F_rep = k_rep (1/rho - 1/rho_0) / rho**2``, pushing away from the nearest occupied cell's
   centre, with ``rho`` the distance to that centre less a quarter cell
@@ -124,7 +129,8 @@ class OccupancyMap:
         occupied_threshold : int
             A value at or above it is occupied.
         unknown_is_obstacle : bool
-            Whether -1 (unknown) is occupied.
+            Whether -1 (unknown) is occupied; when false, the unknown cells that touch an
+            occupied cell are occupied all the same (:func:`unknown_beside_walls`).
 
         Returns
         -------
@@ -146,8 +152,8 @@ class OccupancyMap:
             raise ValueError(f'map values must lie in -1..100, got {int(grid[row, col])} at '
                              f'row {row}, column {col}')
         occupied = grid >= occupied_threshold
-        if unknown_is_obstacle:
-            occupied |= grid == -1
+        unknown = grid == -1
+        occupied |= unknown if unknown_is_obstacle else unknown_beside_walls(unknown, occupied)
         return cls(occupied, resolution, tuple(origin))  # type: ignore[arg-type]
 
     @property
@@ -198,6 +204,32 @@ def _dilate8(mask: BoolArray) -> BoolArray:
     grown[:, 1:] |= out[:, :-1]
     grown[:, :-1] |= out[:, 1:]
     return grown
+
+
+def unknown_beside_walls(unknown: BoolArray, occupied: BoolArray) -> BoolArray:
+    """
+    Return the unknown cells that touch an occupied cell: the hidden side of a wall.
+
+    Parameters
+    ----------
+    unknown, occupied : ndarray of bool, shape (rows, cols)
+        The unknown cells (value -1) and the occupied ones (at or above the threshold).
+
+    Returns
+    -------
+    ndarray of bool, shape (rows, cols)
+        ``unknown`` cells with an occupied cell among their 8 neighbours (edge or corner);
+        the cells outside the map do not count.
+
+    Examples
+    --------
+    >>> unknown = np.array([[1, 1, 0, 1]], dtype=bool)
+    >>> occupied = np.array([[0, 0, 1, 0]], dtype=bool)
+    >>> unknown_beside_walls(unknown, occupied).astype(int).tolist()
+    [[0, 1, 0, 1]]
+
+    """
+    return unknown & _dilate8(occupied)
 
 
 class PreparedMap:

@@ -72,6 +72,46 @@ def test_values_follow_the_threshold_and_the_unknown_rule(threshold, unknown, ex
     assert grid.occupied.tolist() == expected
 
 
+def test_unknown_beside_a_wall_is_occupied_when_unknown_is_free():
+    """With unknown_is_obstacle false, unknown cells touching an occupied one (8 ways) are."""
+    values = np.array([[-1, -1, -1, -1, 0],
+                       [-1, 100, -1, -1, -1],
+                       [0, -1, -1, -1, 70],
+                       [-1, 0, 0, -1, -1]])
+    free = OccupancyMap.from_values(values, 0.05, (0.0, 0.0, 0.0), 65, False).occupied
+    touching = [[1, 1, 1, 0, 0],
+                [1, 1, 1, 1, 1],
+                [0, 1, 1, 1, 1],
+                [0, 0, 0, 1, 1]]
+    assert free.astype(int).tolist() == touching
+    # Known cells keep their value; with unknown_is_obstacle every unknown cell is occupied.
+    known = values >= 0
+    assert (free[known] == (values[known] >= 65)).all()
+    blocked = OccupancyMap.from_values(values, 0.05, (0.0, 0.0, 0.0), 65, True).occupied
+    assert (blocked == ((values == -1) | (values >= 65))).all()
+    # Below the threshold a value is no wall: the unknown cells beside it stay free.
+    assert not OccupancyMap.from_values(values, 0.05, (0.0, 0.0, 0.0), 80, False).occupied[
+        2:, 3:].any()
+
+
+def test_a_path_round_a_wall_seen_from_one_side_keeps_the_margin_from_its_hidden_side():
+    """A wall seen from the south only: the plan round its end keeps off the unknown side."""
+    values = np.full((60, 80), -1, dtype=np.int8)         # 4 x 3 m at 0.05 m, all unknown
+    values[:20, :] = 0                                    # seen: free south of y = 1 m
+    values[20, :60] = 100                                 # the seen face of a wall, x < 3 m
+    start, goal = (1.0, 0.5), (1.0, 1.6)                  # round the wall's east end
+    result = plan(start, goal, config=PlannerConfig(),
+                  grid=OccupancyMap.from_values(values, 0.05, (0.0, 0.0, 0.0), 65, False))
+    assert result.success, result.message
+    hidden = np.zeros_like(values)
+    hidden[21, :61] = 100                                 # the unknown row behind the face
+    hidden[20, 60] = 100                                  # and beside its end
+    grid = OccupancyMap.from_values(hidden, 0.05, (0.0, 0.0, 0.0))
+    for path in (result.raw_path, result.optimized_path):
+        assert min(square_clearance(grid, a, b, 1.0)
+                   for a, b in zip(path[:-1], path[1:])) >= MARGIN - 1e-9
+
+
 @pytest.mark.parametrize('values, resolution, origin, words', [
     ([[0, 101]], 0.05, (0, 0, 0), 'got 101 at row 0, column 1'),
     ([[0, -2]], 0.05, (0, 0, 0), 'got -2 at row 0, column 1'),
