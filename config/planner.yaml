@@ -50,8 +50,9 @@ apf_dwa_planner:
     # (FRAME_MISMATCH), an empty frame is taken as this one. string: read only (set at start-
     # up)
     frame_id: 'map'
-    # Start [x, y] of every plan; initialpose overrides it, and so does a later set [m].
-    # double_array: two finite numbers [x, y]
+    # Start [x, y] of the plans until a pose comes (pose, odom, initialpose); the newest of
+    # these and of a set of start is the start of every plan [m]. double_array: two finite
+    # numbers [x, y]
     start: [0.0, 0.0]
     # Circles always present besides the markers, [x1, y1, r1, x2, y2, r2, ...] [m].
     # double_array: a multiple of 3 numbers, every radius > 0
@@ -65,5 +66,22 @@ apf_dwa_planner:
     # A cell of the map (nav_msgs/OccupancyGrid on map) whose occupancy value (0..100, percent)
     # is at or above this is an obstacle; below it the cell is free. integer: 1 to 100
     occupied_threshold: 65
-    # Whether the unknown cells (-1) of the map are obstacles; false: they are free. bool
+    # Whether the unknown cells (-1) of the map are obstacles; false (for exploration): they
+    # are free, but those that touch an occupied cell stay obstacles. bool
     unknown_is_obstacle: true
+    # Once a pose stream (pose, odom) has been seen, a start older than this is not used: the
+    # plan ends START_UNKNOWN; 0: no limit [s]. double: 0 to 3600 s
+    pose_timeout: 1.0
+    # Replan the active goal from the newest pose every this many s while a pose stream is
+    # fresh; 0: only on events (goal, obstacle or map change) [s]. double: 0 to 3600 s
+    replan_period: 1.0
+    # While a pose stream is fresh, a replan replaces the published path only when the current
+    # one (trimmed at the robot) is blocked or the new one is shorter by more than this share
+    # of the rest of the current one. double: 0 to 1
+    replan_hysteresis: 0.1
+    # The first pose this close to the goal ends it: result ARRIVED, empty paths, no more
+    # replans [m]. double: 0 to 1000 m
+    arrival_tolerance: 0.25
+    # Publish planning_markers (local minima, escape segments, hit points) after each plan.
+    # bool
+    planning_markers: true

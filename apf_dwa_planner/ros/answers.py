@@ -1,10 +1,11 @@
 """
 What the planner answered: :class:`Answer`, and the :class:`OutputLog` of received outputs.
 
-The node publishes ``raw_path`` and ``optimized_path`` before each goal or replan status,
-all with the goal's stamp; the k-th such status of a stamp therefore goes with the k-th
-paths of that stamp (topics may deliver in any order, so an answer is complete once all
-three are in).
+The node publishes ``raw_path`` and ``optimized_path`` before each status of a goal (its
+answer, a replan, the arrival, a cancel: the triggers of
+:data:`~apf_dwa_planner.ros.status.PATH_TRIGGERS`), all with the goal's stamp; the k-th such
+status of a stamp therefore goes with the k-th paths of that stamp (topics may deliver in
+any order, so an answer is complete once all three are in).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from typing import Dict, List, Optional, Tuple
 from apf_dwa_planner.ros.conversions import path_from_msg
 from apf_dwa_planner.ros.conversions import Stamp
 from apf_dwa_planner.ros.conversions import stamp_key
+from apf_dwa_planner.ros.status import PATH_TRIGGERS
 from apf_dwa_planner.ros.status import status_values
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path as PathMsg
@@ -67,7 +69,7 @@ class Answer:
 
     @property
     def trigger(self) -> str:
-        """Return what the answer is for: ``goal``, ``replan`` or ``service``."""
+        """Return what the answer is for: ``goal``, ``replan``, ``service``, ``pose``, ...."""
         return self.values.get('trigger', '')
 
 
@@ -144,7 +146,7 @@ class OutputLog:
 
     def answer(self, stamp: Stamp) -> Optional[Answer]:
         """
-        Return the latest goal or replan answer with this stamp, once its paths are in.
+        Return the latest answer of a goal with this stamp (goal, replan, arrival, cancel).
 
         Parameters
         ----------
@@ -158,7 +160,7 @@ class OutputLog:
 
         """
         mine = [s for s in self.statuses_for(stamp)
-                if status_values(s).get('trigger') in ('goal', 'replan')]
+                if status_values(s).get('trigger') in PATH_TRIGGERS]
         index = len(mine) - 1
         if index < 0:
             return None

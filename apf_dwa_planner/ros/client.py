@@ -3,8 +3,9 @@ The one ROS client of the project: the planner as a process, and a client node t
 
 :class:`PlannerProcess` starts the installed ``planner`` executable (found as ``ros2 run``
 finds it) with its output in files; :class:`PlannerClient` owns an rclpy node that publishes
-obstacles, maps, starts and goals, calls the ``plan`` service and the parameter services, and
-collects ``raw_path``, ``optimized_path`` and ``planning_status``. Every wait is bounded: the
+obstacles, maps, starts and goals, calls the ``plan`` and ``cancel`` services and the
+parameter services, and collects ``raw_path``, ``optimized_path`` and ``planning_status``;
+:class:`SimLink` is the ROS side of the test-tooling simulation. Every wait is bounded: the
 client spins only inside its own waits (or its node sits in an executor the caller spins),
 and a wait that runs out raises :class:`TimeoutError`. The demo, the benchmark, the tests and
 ``apf_dwa_msgs_notes/drive_planner.py`` use it; the interface it speaks is described in
@@ -58,6 +59,7 @@ from apf_dwa_planner.ros.process import PlannerProcess
 from apf_dwa_planner.ros.qos import MAP_QOS
 from apf_dwa_planner.ros.qos import reliable_qos
 from apf_dwa_planner.ros.services import ServiceCaller
+from apf_dwa_planner.ros.sim_link import SimLink
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 from geometry_msgs.msg import PoseWithCovarianceStamped
@@ -74,7 +76,7 @@ from rclpy.signals import SignalHandlerOptions
 from visualization_msgs.msg import MarkerArray
 
 __all__ = ['Answer', 'ParameterInput', 'PlannerClient', 'PlannerExited', 'PlannerProcess',
-           'parameter_msg', 'planner_command', 'reliable_qos']
+           'SimLink', 'parameter_msg', 'planner_command', 'reliable_qos']
 
 DEPTH = 1000
 """History depth of the client's publishers and subscriptions (bursts of goals)."""

@@ -1,11 +1,14 @@
 """
-The ROS 2 node ``apf_dwa_planner``: goals, obstacle markers and a map in, paths and status out.
+The ROS 2 node ``apf_dwa_planner``: goals, poses, obstacle markers and a map in; paths out.
 
-:class:`PlannerNode` is wiring only: it subscribes, publishes, serves ``plan``, keeps the
-state (current start, obstacle store, the map and its distance transform, active goal) and
-reports, while its parameters belong to
-:class:`~apf_dwa_planner.ros.parameters.NodeParameters`, a map message becomes the core's map
-in :mod:`~apf_dwa_planner.ros.conversions`, and every plan is one call of
+:class:`PlannerNode` is wiring only: it subscribes, serves ``plan`` and ``cancel``, keeps the
+active goal and the obstacles, and hands each job to its part: the parameters to
+:class:`~apf_dwa_planner.ros.parameter_owner.NodeParameters`, the start to
+:class:`~apf_dwa_planner.ros.start_tracker.StartTracker`, maps to
+:class:`~apf_dwa_planner.ros.map_input.MapInput` (prepared off the executor by its worker
+thread), the choice between the current
+and a new path to :class:`~apf_dwa_planner.ros.replanning.PathKeeper`, the publishing to
+:class:`~apf_dwa_planner.ros.outputs.Outputs`; every plan is one call of
 :func:`apf_dwa_planner.core.plan`. :func:`main` is the ``planner`` executable. The interface
 (topics, QoS, frames, stamps, failure semantics, services, parameters) is described once, in
 the message contract: ``apf_dwa_msgs_notes/README.md``.
@@ -13,14 +16,10 @@ the message contract: ``apf_dwa_msgs_notes/README.md``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 import signal
 import sys
-import time
 from typing import Dict, FrozenSet, List, Optional, Tuple
 
-from apf_dwa_planner.core import plan
-from apf_dwa_planner.core import PlanResult
 from apf_dwa_planner.core.grid import PreparedMap
 from apf_dwa_planner.ros.conversions import orientation_note
 from apf_dwa_planner.ros.conversions import path_to_msg
@@ -29,32 +28,35 @@ from apf_dwa_planner.ros.conversions import pose_xy
 from apf_dwa_planner.ros.conversions import stamp_is_zero
 from apf_dwa_planner.ros.conversions import stamp_text
 from apf_dwa_planner.ros.conversions import unit_quaternion
-from apf_dwa_planner.ros.map_conversions import map_values
 from apf_dwa_planner.ros.map_conversions import MapValues
+from apf_dwa_planner.ros.map_input import MapInput
 from apf_dwa_planner.ros.markers import MarkerStore
+from apf_dwa_planner.ros.outputs import Outputs
+from apf_dwa_planner.ros.parameter_owner import NodeParameters
 from apf_dwa_planner.ros.parameters import NODE_NAME
-from apf_dwa_planner.ros.parameters import NodeParameters
 from apf_dwa_planner.ros.parameters import NodeSettings
 from apf_dwa_planner.ros.parameters import ParameterError
+from apf_dwa_planner.ros.planning import ActiveGoal
+from apf_dwa_planner.ros.planning import GoalPlanning
 from apf_dwa_planner.ros.qos import GOAL_QOS
 from apf_dwa_planner.ros.qos import MAP_QOS
 from apf_dwa_planner.ros.qos import OBSTACLE_LATCHED_QOS
 from apf_dwa_planner.ros.qos import OBSTACLE_VOLATILE_QOS
-from apf_dwa_planner.ros.qos import OUTPUT_QOS
+from apf_dwa_planner.ros.qos import POSE_QOS
+from apf_dwa_planner.ros.replanning import arrived
+from apf_dwa_planner.ros.start_tracker import StartSource
+from apf_dwa_planner.ros.start_tracker import StartTracker
 from apf_dwa_planner.ros.startup import init_error_line
 from apf_dwa_planner.ros.startup import spin
 from apf_dwa_planner.ros.status import format_point
-from apf_dwa_planner.ros.status import NO_MAP
-from apf_dwa_planner.ros.status import refusal_status
-from apf_dwa_planner.ros.status import result_status
 from apf_dwa_planner.ros.status import ResultCode
 from apf_dwa_planner.ros.status import Trigger
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Pose
 from geometry_msgs.msg import PoseStamped
 from geometry_msgs.msg import PoseWithCovarianceStamped
-from geometry_msgs.msg import Quaternion
 from nav_msgs.msg import OccupancyGrid
+from nav_msgs.msg import Odometry
 from nav_msgs.msg import Path
 from nav_msgs.srv import GetPlan
 import numpy as np
@@ -70,40 +72,18 @@ from rclpy.logging import set_logger_level
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
+from rclpy.timer import Timer
 from std_msgs.msg import Header
+from std_srvs.srv import Trigger as TriggerSrv
 from visualization_msgs.msg import MarkerArray
 
 FloatArray = npt.NDArray[np.float64]
 
 WARN_THROTTLE_S = 5.0
-"""Smallest interval in s between two warnings about ignored or rejected markers."""
+"""Smallest interval in s between two warnings about ignored markers or refused poses."""
 
-LONGEST_ARRIVAL_S = 3600.0
-"""A reception time further in the past (or in the future) is taken as a clock mismatch."""
-
-
-@dataclass(frozen=True)
-class ActiveGoal:
-    """
-    The goal the node last accepted, kept for replanning.
-
-    Attributes
-    ----------
-    xy : tuple of float
-        Goal ``(x, y)`` in m.
-    stamp : builtin_interfaces.msg.Time
-        The goal's ``header.stamp`` (possibly zero).
-    orientation : geometry_msgs.msg.Quaternion or None
-        Unit orientation for the last pose, ``None`` to face along the path.
-    note : str
-        Remarks about the goal message for the status (empty frame, quaternion).
-
-    """
-
-    xy: Tuple[float, float]
-    stamp: Time
-    orientation: Optional[Quaternion]
-    note: str
+ODOM_FRAME_THROTTLE_S = 60.0
+"""Smallest interval in s between two warnings about odometry in another frame."""
 
 
 class PlannerNode(Node):
@@ -129,25 +109,23 @@ class PlannerNode(Node):
         try:
             self._owner = NodeParameters(self, self._on_parameters_set)
         except ParameterError:
-            self.destroy_node()
+            super().destroy_node()
             raise
         settings = self._owner.settings
-        self._start: Tuple[float, float] = settings.start
+        self._starts = StartTracker(settings.frame_id, settings.start,
+                                    self._owner.given_at_start_up('start'), self._now_ns())
         self._store = MarkerStore(settings.frame_id)
         self._obstacles: Optional[FloatArray] = None
-        self._goal: Optional[ActiveGoal] = None
         self._last_obstacle_bytes = b''
-        self._map_values: Optional[MapValues] = None
-        self._map: Optional[PreparedMap] = None
-
-        self._raw_pub = self.create_publisher(Path, 'raw_path', OUTPUT_QOS)
-        self._optimized_pub = self.create_publisher(Path, 'optimized_path', OUTPUT_QOS)
-        self._status_pub = self.create_publisher(DiagnosticArray, 'planning_status',
-                                                 OUTPUT_QOS)
-        # The executor serves ready subscriptions in creation order: a map, obstacles and
-        # the start that arrived together with a goal are applied before the goal is planned.
-        # rclpy passes the message info (its reception time) to a two-argument callback;
-        # its annotation knows only the one-argument kind.
+        self._out = Outputs(self)
+        self._maps = MapInput(self, settings.frame_id, settings.map_rule, self._replan)
+        self._goals = GoalPlanning(lambda: self._owner.settings, self._starts, self._maps,
+                                   self.obstacles, self._out, self.get_fully_qualified_name(),
+                                   self._now_ns)
+        # The executor serves ready subscriptions in creation order: obstacles and the start
+        # that arrived together with a goal are applied before the goal is planned. rclpy
+        # passes the message info (its reception time) to a two-argument callback; its
+        # annotation knows only the one-argument kind.
         self.create_subscription(OccupancyGrid, 'map', self._on_map,  # type: ignore[arg-type]
                                  MAP_QOS)
         quiet = SubscriptionEventCallbacks(
@@ -158,8 +136,13 @@ class PlannerNode(Node):
                                  OBSTACLE_VOLATILE_QOS, raw=True)
         self.create_subscription(PoseWithCovarianceStamped, 'initialpose',
                                  self._on_initial_pose, GOAL_QOS)
+        self.create_subscription(PoseWithCovarianceStamped, 'pose', self._on_pose, POSE_QOS)
+        self.create_subscription(Odometry, 'odom', self._on_odom, POSE_QOS)
         self.create_subscription(PoseStamped, 'goal_pose', self._on_goal, GOAL_QOS)
         self.create_service(GetPlan, 'plan', self._on_plan_service)
+        self.create_service(TriggerSrv, 'cancel', self._on_cancel)
+        self._timer: Optional[Timer] = None
+        self._set_timer(settings.replan_period)
         unknown = self._owner.unknown_overrides()
         if unknown:
             self.get_logger().warning(
@@ -170,6 +153,12 @@ class PlannerNode(Node):
             f'{format_point(settings.start)}, {len(settings.static_obstacles)} static '
             f'obstacles')
 
+    def destroy_node(self) -> None:
+        """Stop the map worker (a preparation in progress is finished), then the node."""
+        if hasattr(self, '_maps'):
+            self._maps.close()
+        super().destroy_node()
+
     @property
     def settings(self) -> NodeSettings:
         """Return the validated settings in force."""
@@ -177,39 +166,50 @@ class PlannerNode(Node):
 
     @property
     def start(self) -> Tuple[float, float]:
-        """Return the start ``(x, y)`` in m of the next plan."""
-        return self._start
+        """Return the newest start ``(x, y)`` in m (the start of the next plan)."""
+        return self._starts.start.xy
 
     @property
     def prepared_map(self) -> Optional[PreparedMap]:
         """Return the map plans use (with its distance transform), ``None`` before one."""
-        return self._map
+        return self._maps.prepared
 
     @property
     def map_values(self) -> Optional[MapValues]:
-        """Return the content of the last accepted map message, ``None`` before one."""
-        return self._map_values
+        """Return the content of the map plans use, ``None`` before one."""
+        return self._maps.values
+
+    @property
+    def map_busy(self) -> bool:
+        """Whether a map is waiting for, or in, preparation."""
+        return self._maps.busy
+
+    def _now_ns(self) -> int:
+        return int(self.get_clock().now().nanoseconds)
+
+    def _set_timer(self, period: float) -> None:
+        """Replan every ``period`` s (none for 0)."""
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+            self._timer = None
+        if period > 0.0:
+            self._timer = self.create_timer(period, self._goals.on_period)
 
     def _on_parameters_set(self, old: NodeSettings, new: NodeSettings,
                            names: FrozenSet[str]) -> None:
-        """Follow an applied parameter set: a new ``start``, an obstacle or map rule change."""
+        """Follow an applied parameter set: start, obstacles, map rule, period, markers."""
         if 'start' in names:
-            self._start = new.start
-        changed = False
+            self._starts.set_parameter(new.start, self._now_ns())
+        if old.replan_period != new.replan_period:
+            self._set_timer(new.replan_period)
+        if old.planning_markers and not new.planning_markers:
+            self._out.clear_markers(Header(stamp=self.get_clock().now().to_msg(),
+                                           frame_id=new.frame_id))
+        if old.map_rule != new.map_rule:
+            self._maps.rederive(new.map_rule)            # replans once it is ready
         if not np.array_equal(old.static_obstacles, new.static_obstacles):
             self._obstacles = None
-            changed = True
-        if old.map_rule != new.map_rule and self._map_values is not None:
-            began = time.perf_counter()
-            self._map = self._prepare(self._map_values)
-            self.get_logger().info(
-                f'map re-derived for occupied_threshold={new.occupied_threshold}, '
-                f'unknown_is_obstacle={new.unknown_is_obstacle}: '
-                f'{self._map_values.describe()} ready in '
-                f'{1000.0 * (time.perf_counter() - began):.0f} ms')
-            changed = True
-        if changed:
-            self._replan_if_active()
+            self._replan()
 
     # ----------------------------------------------------------------------------------
     # Inputs
@@ -229,98 +229,88 @@ class PlannerNode(Node):
         return f'{what} had an empty frame_id, taken as {self.settings.frame_id!r}'
 
     def _on_goal(self, msg: PoseStamped) -> None:
-        """Plan from the current start to a new goal and publish the results."""
+        """Plan from the newest start to a new goal and publish the results."""
         stamp = msg.header.stamp
         problem = pose_problem(msg.pose, 'goal')
+        code: ResultCode = 'INVALID_GOAL'
+        if problem is None:
+            code, problem = 'FRAME_MISMATCH', self._frame_problem(msg.header.frame_id, 'goal')
         if problem is not None:
-            self._goal = None
-            self._report_refusal('INVALID_GOAL', problem, stamp, publish_paths=True)
-            return
-        problem = self._frame_problem(msg.header.frame_id, 'goal')
-        if problem is not None:
-            self._goal = None
-            self._report_refusal('FRAME_MISMATCH', problem, stamp, publish_paths=True)
+            self._goals.drop()
+            self._report_refusal(code, problem, stamp, publish_paths=True)
             return
         notes = [n for n in (self._empty_frame_note(msg.header.frame_id, 'goal'),
                              orientation_note(msg.pose.orientation)) if n]
-        self._goal = ActiveGoal(xy=pose_xy(msg.pose), stamp=stamp,
-                                orientation=unit_quaternion(msg.pose.orientation),
-                                note='; '.join(notes))
-        self._plan_active('goal')
+        if stamp_is_zero(stamp):
+            stamp = self.get_clock().now().to_msg()
+        self._goals.accept(ActiveGoal(xy=pose_xy(msg.pose), stamp=stamp,
+                                      orientation=unit_quaternion(msg.pose.orientation),
+                                      note='; '.join(notes)))
 
     def _on_initial_pose(self, msg: PoseWithCovarianceStamped) -> None:
-        """Set the start of the next plans."""
-        problem = pose_problem(msg.pose.pose, 'initialpose')
-        if problem is None:
-            problem = self._frame_problem(msg.header.frame_id, 'initialpose')
+        """Take an ``initialpose`` as the newest start."""
+        if self._take_pose(msg.pose.pose, msg.header, 'initialpose'):
+            self.get_logger().info(f'start set to {format_point(self.start)} by initialpose')
+
+    def _on_pose(self, msg: PoseWithCovarianceStamped) -> None:
+        """Take a pose of the robot's localisation as the newest start."""
+        self._take_pose(msg.pose.pose, msg.header, 'pose')
+
+    def _on_odom(self, msg: Odometry) -> None:
+        """Take odometry in the planning frame (a simulator's ground truth) as the start."""
+        self._take_pose(msg.pose.pose, msg.header, 'odom')
+
+    def _take_pose(self, pose: Pose, header: Header, source: StartSource) -> bool:
+        """Take a pose as the start unless refused (a warning); end the goal on arrival."""
+        problem = self._starts.take(pose, header, source, self._now_ns())
         if problem is not None:
-            self.get_logger().warning(f'initialpose ignored: {problem}')
-            return
-        self._start = pose_xy(msg.pose.pose)
-        self.get_logger().info(f'start set to {format_point(self._start)} by initialpose')
+            if source == 'initialpose':
+                self.get_logger().warning(f'initialpose ignored: {problem}')
+            elif source == 'odom' and problem.startswith('odom is in frame'):
+                self.get_logger().warning(f'odom ignored: {problem}',
+                                          throttle_duration_sec=ODOM_FRAME_THROTTLE_S)
+            else:
+                self.get_logger().warning(f'{source} ignored: {problem}',
+                                          throttle_duration_sec=WARN_THROTTLE_S)
+            return False
+        goal, tolerance = self._goals.goal, self.settings.arrival_tolerance
+        if goal is not None and arrived(self.start, goal.xy, tolerance) \
+                and self._starts.fresh(self._now_ns(), self.settings.pose_timeout):
+            distance = float(np.hypot(self.start[0] - goal.xy[0], self.start[1] - goal.xy[1]))
+            self._goals.finish('ARRIVED', 'pose', f'arrived: the robot at '
+                               f'{format_point(self.start)} ({source}) is {distance:.3f} m from '
+                               f'the goal {format_point(goal.xy)}, within arrival_tolerance = '
+                               f'{tolerance:g} m')
+        return True
+
+    def _on_cancel(self, request: TriggerSrv.Request,
+                   response: TriggerSrv.Response) -> TriggerSrv.Response:
+        """Drop the active goal: empty paths and a ``CANCELED`` status (the goal's stamp)."""
+        goal = self._goals.goal
+        if goal is None:
+            response.success, response.message = False, 'no active goal to cancel'
+            return response
+        message = (f'cancelled the goal {format_point(goal.xy)} of stamp '
+                   f'{stamp_text((goal.stamp.sec, goal.stamp.nanosec))}')
+        self._goals.finish('CANCELED', 'cancel', message)
+        response.success, response.message = True, message
+        return response
 
     def _on_map(self, msg: OccupancyGrid, info: Dict[str, object]) -> None:
         """Take a map from the subscription, with the time the middleware received it."""
         received = info.get('received_timestamp') if isinstance(info, dict) else None
         self.apply_map(msg, received if isinstance(received, int) else None)
 
-    def apply_map(self, msg: OccupancyGrid, received_ns: Optional[int] = None) -> bool:
+    def apply_map(self, msg: OccupancyGrid, received_ns: Optional[int] = None) -> None:
         """
-        Check a map and plan on it from now on; replan to the active goal when it changed.
+        Hand a map to the worker: once ready it is planned on and the active goal replanned.
 
-        The map is checked whole (:func:`~apf_dwa_planner.ros.map_conversions.map_values`, the
-        size before any array is made), its cells become obstacles by ``occupied_threshold``
-        and ``unknown_is_obstacle``, and its distance transform is computed once, here, for
-        every later plan. A refused map leaves the previous one in use and logs one warning
-        line naming the problem; an accepted one logs one info line with the time from its
-        arrival to ready. A map identical to the one in use (cells, resolution, origin)
-        changes nothing.
-
-        Parameters
-        ----------
-        msg : nav_msgs.msg.OccupancyGrid
-            The map.
-        received_ns : int, optional
-            When the middleware received it (system clock, ns since the epoch); the time
-            is measured from this call when omitted.
-
-        Returns
-        -------
-        bool
-            Whether the map was accepted (also when it was the one in use).
-
+        Until then plans use the previous map; see :meth:`MapInput.submit
+        <apf_dwa_planner.ros.map_input.MapInput.submit>` and
+        :class:`~apf_dwa_planner.ros.map_worker.MapWorker` for the checks, the newest-only
+        rule and the log lines.
         """
-        began_ns = time.time_ns()
-        if received_ns is None or not (
-                0 <= began_ns - received_ns <= LONGEST_ARRIVAL_S * 1e9):
-            received_ns = began_ns
-        settings = self.settings
-        try:
-            values = map_values(msg, settings.frame_id)
-            if values.same_map(self._map_values):
-                self._map_values = values
-                self.get_logger().debug(f'map {values.describe()} unchanged')
-                return True
-            prepared = self._prepare(values)
-        except (ValueError, MemoryError) as error:
-            kept = (f'keeping the previous map ({self._map_values.describe()})'
-                    if self._map_values is not None else 'no map in use')
-            self.get_logger().warning(f'map refused: {error}; {kept}')
-            return False
-        self._map_values, self._map = values, prepared
-        x, y, yaw = values.origin
-        frame = (f'frame {values.frame_id!r}' if values.frame_id
-                 else f'empty frame taken as {settings.frame_id!r}')
-        self.get_logger().info(
-            f'map {values.describe()}, origin ({x:.3f}, {y:.3f}, yaw {yaw:.4f}) ({frame}) '
-            f'ready in {(time.time_ns() - received_ns) / 1e6:.0f} ms')
-        self._replan_if_active()
-        return True
-
-    def _prepare(self, values: MapValues) -> PreparedMap:
-        """Return the core's map of ``values`` under the rule in force, its distance transform."""
-        threshold, unknown = self.settings.map_rule
-        return PreparedMap(values.occupancy(threshold, unknown))
+        self._maps.submit(msg, received_ns)
 
     def _on_obstacle_bytes(self, data: bytes) -> None:
         """
@@ -362,7 +352,7 @@ class PlannerNode(Node):
             f'changed={update.changed}, unknown deletes {update.unknown_deletes}')
         if update.changed:
             self._obstacles = None
-            self._replan_if_active()
+            self._replan()
 
     def _on_incompatible_obstacle_qos(self, event: QoSRequestedIncompatibleQoSInfo
                                       ) -> None:
@@ -381,26 +371,27 @@ class PlannerNode(Node):
         problem = pose_problem(goal.pose, 'goal')
         code: ResultCode = 'INVALID_GOAL'
         if problem is None:
-            code = 'FRAME_MISMATCH'
-            problem = self._frame_problem(goal.header.frame_id, 'goal')
-        start = self._start
+            code, problem = 'FRAME_MISMATCH', self._frame_problem(goal.header.frame_id, 'goal')
+        start, source = self.start, str(self._starts.start.source)
         start_frame = request.start.header.frame_id
         if problem is None and start_frame:
-            code = 'INVALID_GOAL'
-            problem = pose_problem(request.start.pose, 'start')
+            code, problem = 'INVALID_GOAL', pose_problem(request.start.pose, 'start')
             if problem is None:
-                code = 'FRAME_MISMATCH'
-                problem = self._frame_problem(start_frame, 'start')
-            start = pose_xy(request.start.pose)
+                code, problem = 'FRAME_MISMATCH', self._frame_problem(start_frame, 'start')
+            start, source = pose_xy(request.start.pose), 'service'
         if problem is not None:
             self._report_refusal(code, problem, stamp, publish_paths=False, trigger='service')
             return response
-        note = self._empty_frame_note(goal.header.frame_id, 'goal')
-        result = self._run_plan(start, pose_xy(goal.pose))
+        if not start_frame and self._goals.stale(header, pose_xy(goal.pose), 'service'):
+            return response
+        result = self._goals.run_plan(start, pose_xy(goal.pose))
         if result.success:
             response.plan = path_to_msg(result.optimized_path, header,
                                         unit_quaternion(goal.pose.orientation))
-        self._report_result(result, header, start, pose_xy(goal.pose), note, 'service')
+        notes = [self._empty_frame_note(goal.header.frame_id, 'goal'),
+                 '' if start_frame else self._goals.start_note(result)]
+        self._goals.report(result, header, start, pose_xy(goal.pose), notes, 'service',
+                           self._goals.tail('new' if result.success else 'none', source))
         return response
 
     # ----------------------------------------------------------------------------------
@@ -430,59 +421,17 @@ class PlannerNode(Node):
             stamp = self.get_clock().now().to_msg()
         return Header(stamp=stamp, frame_id=self.settings.frame_id)
 
-    def _run_plan(self, start: Tuple[float, float], goal: Tuple[float, float]) -> PlanResult:
-        """One call of the core with the settings and obstacles in force."""
-        return plan(start=start, goal=goal, obstacles=self.obstacles(),
-                    config=self.settings.config, method=self.settings.method,
-                    grid=self._map)
-
-    def _replan_if_active(self) -> None:
+    def _replan(self) -> None:
         """Replan to the active goal after an obstacle or map change, if enabled."""
-        if self._goal is not None and self.settings.replan_on_obstacle_change:
-            self._plan_active('replan')
-
-    def _plan_active(self, trigger: Trigger) -> None:
-        """Plan to the active goal and publish both paths and the status."""
-        goal = self._goal
-        assert goal is not None
-        header = self._output_header(goal.stamp)
-        result = self._run_plan(self._start, goal.xy)
-        if result.success:
-            self._raw_pub.publish(path_to_msg(result.raw_path, header, goal.orientation))
-            self._optimized_pub.publish(
-                path_to_msg(result.optimized_path, header, goal.orientation))
-        else:
-            self._publish_empty_paths(header)
-        self._report_result(result, header, self._start, goal.xy, goal.note, trigger)
-
-    def _publish_empty_paths(self, header: Header) -> None:
-        """Clear both paths: nothing stale may be taken for a plan to the new goal."""
-        self._raw_pub.publish(Path(header=header))
-        self._optimized_pub.publish(Path(header=header))
-
-    def _report_result(self, result: PlanResult, header: Header, start: Tuple[float, float],
-                       goal: Tuple[float, float], note: str, trigger: Trigger) -> None:
-        """Publish the status of a core result and log one line."""
-        values = self._map_values
-        msg, line = result_status(
-            header, result, note, trigger, start, goal, len(self.obstacles()),
-            NO_MAP if values is None else values.describe(),
-            NO_MAP if values is None else stamp_text(values.stamp))
-        self._status_pub.publish(msg)
-        if result.success:
-            self.get_logger().info(line)
-        else:
-            self.get_logger().warning(line)
+        self._goals.replan_if_active()
 
     def _report_refusal(self, code: ResultCode, reason: str, stamp: Time,
                         publish_paths: bool, trigger: Trigger = 'goal') -> None:
         """Publish the status (and empty paths) for a request refused before planning."""
         header = self._output_header(stamp)
         if publish_paths:
-            self._publish_empty_paths(header)
-        msg, line = refusal_status(header, code, reason, self.settings.method, trigger)
-        self._status_pub.publish(msg)
-        self.get_logger().warning(line)
+            self._out.empty_paths(header)
+        self._out.refusal(header, code, reason, self.settings.method, trigger)
 
 
 def main(args: Optional[List[str]] = None) -> int:

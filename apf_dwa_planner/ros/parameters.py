@@ -1,14 +1,15 @@
 """
-The node's parameters: the schema and the one class that owns them on a node.
+The node's parameters: the one schema, its validation and the snapshot plans use.
 
 :data:`ALL_PARAMETERS` holds every parameter of the ``apf_dwa_planner`` node, in order: the
 core's :data:`~apf_dwa_planner.core.CORE_PARAMETERS` (one row per
 :class:`~apf_dwa_planner.core.PlannerConfig` field, same names), then the node's own rows
-:data:`NODE_PARAMETERS`. :class:`NodeParameters` declares them on a node (with descriptors
-for ``ros2 param describe``), validates every proposed set once, and applies it at once or
-rejects it with a reason and changes nothing; :attr:`NodeParameters.settings` is the
-snapshot in force. ``config/planner.yaml`` and the README's table are generated from the
-schema by :mod:`apf_dwa_planner.tools.paramdoc`.
+:data:`NODE_PARAMETERS`. :class:`~apf_dwa_planner.ros.parameter_owner.NodeParameters`
+declares them on a node (with descriptors for ``ros2 param describe``), validates every
+proposed set once with :func:`build_settings`, and applies it at once or rejects it with a
+reason and changes nothing; :class:`NodeSettings` is the snapshot in force.
+``config/planner.yaml`` and the README's table are generated from the schema by
+:mod:`apf_dwa_planner.tools.paramdoc`.
 
 Validation runs once per set: :func:`coerce` widens what ROS typed narrowly, the ROS-level
 rules and the node rows' rules of :func:`value_problem` judge each new value, and
@@ -21,7 +22,7 @@ from __future__ import annotations
 import array
 import dataclasses
 from dataclasses import dataclass
-from typing import Any, Callable, Dict, FrozenSet, List, Mapping, Optional, Tuple
+from typing import Dict, FrozenSet, Mapping, Optional, Tuple
 
 from apf_dwa_planner.core import CORE_PARAMETERS
 from apf_dwa_planner.core import METHODS
@@ -35,11 +36,6 @@ from apf_dwa_planner.ros.descriptors import format_number
 from apf_dwa_planner.ros.descriptors import ros_type
 import numpy as np
 import numpy.typing as npt
-from rcl_interfaces.msg import ParameterDescriptor
-from rcl_interfaces.msg import SetParametersResult
-from rcl_interfaces.srv import SetParameters
-from rcl_interfaces.srv import SetParametersAtomically
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 FloatArray = npt.NDArray[np.float64]
@@ -57,8 +53,8 @@ NODE_PARAMETERS: Tuple[ParameterSpec, ...] = (
         read_only=True),
     ParameterSpec(
         'start', 'double_array', (0.0, 0.0),
-        'Start [x, y] of every plan; initialpose overrides it, and so does a later set',
-        'm'),
+        'Start [x, y] of the plans until a pose comes (pose, odom, initialpose); the newest '
+        'of these and of a set of start is the start of every plan', 'm'),
     ParameterSpec(
         'static_obstacles', 'double_array', (),
         'Circles always present besides the markers, [x1, y1, r1, x2, y2, r2, ...]', 'm'),
@@ -77,7 +73,30 @@ NODE_PARAMETERS: Tuple[ParameterSpec, ...] = (
         minimum=1, maximum=100),
     ParameterSpec(
         'unknown_is_obstacle', 'bool', True,
-        'Whether the unknown cells (-1) of the map are obstacles; false: they are free'),
+        'Whether the unknown cells (-1) of the map are obstacles; false (for exploration): '
+        'they are free, but those that touch an occupied cell stay obstacles'),
+    ParameterSpec(
+        'pose_timeout', 'double', 1.0,
+        'Once a pose stream (pose, odom) has been seen, a start older than this is not used: '
+        'the plan ends START_UNKNOWN; 0: no limit', 's', minimum=0.0, maximum=3600.0),
+    ParameterSpec(
+        'replan_period', 'double', 1.0,
+        'Replan the active goal from the newest pose every this many s while a pose stream '
+        'is fresh; 0: only on events (goal, obstacle or map change)', 's', minimum=0.0,
+        maximum=3600.0),
+    ParameterSpec(
+        'replan_hysteresis', 'double', 0.1,
+        'While a pose stream is fresh, a replan replaces the published path only when the '
+        'current one (trimmed at the robot) is blocked or the new one is shorter by more '
+        'than this share of the rest of the current one', minimum=0.0, maximum=1.0),
+    ParameterSpec(
+        'arrival_tolerance', 'double', 0.25,
+        'The first pose this close to the goal ends it: result ARRIVED, empty paths, no more '
+        'replans', 'm', minimum=0.0, maximum=1000.0),
+    ParameterSpec(
+        'planning_markers', 'bool', True,
+        'Publish planning_markers (local minima, escape segments, hit points) after each '
+        'plan'),
 )
 """Rows of the parameters that belong to the node, not to the planning core."""
 
@@ -91,7 +110,7 @@ CORE_NAMES: FrozenSet[str] = frozenset(spec.name for spec in CORE_PARAMETERS)
 """Names of the parameters that are :class:`PlannerConfig` fields."""
 
 __all__ = [
-    'ALL_PARAMETERS', 'CORE_NAMES', 'NODE_NAME', 'NODE_PARAMETERS', 'NodeParameters',
+    'ALL_PARAMETERS', 'CORE_NAMES', 'NODE_NAME', 'NODE_PARAMETERS',
     'NodeSettings', 'ParameterError', 'SPECS', 'build_settings', 'coerce',
     'constraints_text', 'default_values', 'descriptor', 'format_number', 'ros_type',
     'to_parameter', 'value_problem']
@@ -125,6 +144,16 @@ class NodeSettings:
         A map cell whose value is at or above it is an obstacle (1..100).
     unknown_is_obstacle : bool
         Whether unknown map cells (-1) are obstacles.
+    pose_timeout : float
+        Oldest start in s used once a pose stream has been seen; 0 for no limit.
+    replan_period : float
+        Period in s of the replans from the newest pose; 0 for none.
+    replan_hysteresis : float
+        Share of the current path's rest by which a replan must be shorter to replace it.
+    arrival_tolerance : float
+        Distance in m from the goal at which a pose ends the goal (``ARRIVED``).
+    planning_markers : bool
+        Whether ``planning_markers`` are published.
 
     """
 
@@ -136,12 +165,16 @@ class NodeSettings:
     replan_on_obstacle_change: bool
     occupied_threshold: int = 65
     unknown_is_obstacle: bool = True
+    pose_timeout: float = 1.0
+    replan_period: float = 1.0
+    replan_hysteresis: float = 0.1
+    arrival_tolerance: float = 0.25
+    planning_markers: bool = True
 
     def _key(self) -> Tuple[object, ...]:
         """Every field but the obstacle array, for comparisons."""
-        return (self.config, self.frame_id, self.start, self.method,
-                self.replan_on_obstacle_change, self.occupied_threshold,
-                self.unknown_is_obstacle)
+        return tuple(getattr(self, f.name) for f in dataclasses.fields(self)
+                     if f.name != 'static_obstacles')
 
     @property
     def map_rule(self) -> Tuple[int, bool]:
@@ -215,7 +248,8 @@ def value_problem(spec: ParameterSpec, value: Value) -> Optional[str]:
     :meth:`ParameterSpec.check`, and ``frame_id`` is not empty, ``start`` is a point and
     ``static_obstacles`` are circles the core accepts (within +-``MAX_COORDINATE`` = 1e9 m,
     radii > 0); ``occupied_threshold`` is an integer in 1..100 (its row's range: 0 would make
-    every free cell an obstacle) and ``unknown_is_obstacle`` a bool. The core rows' ranges
+    every free cell an obstacle), the bools are bools and the other numbers lie in their
+    rows' ranges. The core rows' ranges
     and cross-field rules are :class:`PlannerConfig`'s, applied by :func:`build_settings`.
 
     Parameters
@@ -345,165 +379,9 @@ def build_settings(values: Mapping[str, Value], changed: Optional[FrozenSet[str]
         static_obstacles=obstacles, method=str(values['method']),
         replan_on_obstacle_change=bool(values['replan_on_obstacle_change']),
         occupied_threshold=int(values['occupied_threshold']),  # type: ignore[call-overload]
-        unknown_is_obstacle=bool(values['unknown_is_obstacle']))
-
-
-ChangeCallback = Callable[[NodeSettings, NodeSettings, FrozenSet[str]], None]
-"""Called with the old settings, the new ones and the names set, after each applied set."""
-
-
-class NodeParameters:
-    """
-    The owner of the schema's parameters on one node.
-
-    Declares every row of :data:`ALL_PARAMETERS` with its descriptor, from the start-up
-    values (params files, ``-p``, ``parameter_overrides``) widened by :func:`coerce`; then
-    judges every set (``ros2 param set``, the parameter services, ``node.set_parameters``)
-    once, before ROS's own type and range checks could answer with a message that does not
-    name the parameter: a valid set is applied at once (:attr:`settings`, then
-    ``on_change``), an invalid one is rejected with the reason and changes nothing.
-
-    Parameters
-    ----------
-    node : rclpy.node.Node
-        The node to declare the parameters on.
-    on_change : callable, optional
-        Called as ``on_change(old, new, names)`` after a set was applied.
-
-    Raises
-    ------
-    ParameterError
-        When a start-up value, or the start-up set, is invalid.
-
-    """
-
-    def __init__(self, node: Node, on_change: Optional[ChangeCallback] = None) -> None:
-        self._node = node
-        self._on_change = on_change
-        values = {spec.name: self._initial_value(spec) for spec in ALL_PARAMETERS}
-        self._settings = build_settings(values)
-        self._values = values
-        for spec in ALL_PARAMETERS:
-            value = values[spec.name]
-            if spec.kind == 'double_array' and not value:
-                # An empty list has no element type: declare the type, then set the value.
-                node.declare_parameter(spec.name, Parameter.Type.DOUBLE_ARRAY,
-                                       descriptor(spec), ignore_override=True)
-                node.set_parameters([to_parameter(spec, value)])
-            else:
-                node.declare_parameter(spec.name, to_parameter(spec, value).value,
-                                       descriptor(spec), ignore_override=True)
-        # The verdict of the set in progress: new values and settings, or the reason.
-        self._proposal: Optional[Tuple[Dict[str, Value], NodeSettings]] = None
-        self._rejection: Optional[str] = None
-        node.add_pre_set_parameters_callback(self._judge)
-        node.add_on_set_parameters_callback(self._verdict)
-        node.add_post_set_parameters_callback(self._apply)
-        self._guard_services()
-
-    @property
-    def settings(self) -> NodeSettings:
-        """Return the validated snapshot in force (:class:`PlannerConfig` and node settings)."""
-        return self._settings
-
-    @property
-    def values(self) -> Dict[str, Value]:
-        """Return the values in force by name (tuples for arrays)."""
-        return dict(self._values)
-
-    def unknown_overrides(self) -> List[str]:
-        """Return the start-up parameters given for the node that no row declares (typos)."""
-        # rclpy keeps the start-up overrides here and ignores those that are never declared.
-        given = getattr(self._node, '_parameter_overrides', {})
-        return sorted(name for name in given if name not in SPECS and name != 'use_sim_time'
-                      and not name.startswith('qos_overrides.'))
-
-    def _initial_value(self, spec: ParameterSpec) -> Value:
-        """
-        Return the start-up value of a row, widened; the default when none was given.
-
-        Declares the parameter with dynamic typing so that any override is read whatever
-        its type, then undeclares it, so that a value of another type can be widened or
-        rejected with the schema's message before the typed declaration.
-        """
-        node = self._node
-        given = node.declare_parameter(
-            spec.name, None, ParameterDescriptor(dynamic_typing=True)).value
-        node.undeclare_parameter(spec.name)
-        return spec.default if given is None else coerce(spec, given)
-
-    def _judge(self, parameters: List[Parameter]) -> List[Parameter]:
-        """
-        Pre-set callback: widen the schema's values and judge the whole set, once.
-
-        ROS checks type and range after this and before the on-set callback, with its own
-        messages; so a rejected value is swapped for the current one here (which passes
-        ROS's checks) and the reason waits for :meth:`_verdict`.
-        """
-        self._proposal, self._rejection = None, None
-        changes = {p.name: coerce(SPECS[p.name], p.value) for p in parameters
-                   if p.name in SPECS and p.type_ != Parameter.Type.NOT_SET}
-        if not changes:
-            return parameters
-        values = dict(self._values, **changes)
-        try:
-            settings = build_settings(values, frozenset(changes), self._settings)
-        except ParameterError as error:
-            self._rejection = str(error)
-            return [self._node.get_parameter(p.name) if p.name in changes else p
-                    for p in parameters]
-        self._proposal = (values, settings)
-        return [to_parameter(SPECS[p.name], changes[p.name]) if p.name in changes else p
-                for p in parameters]
-
-    def _verdict(self, parameters: List[Parameter]) -> SetParametersResult:
-        """On-set callback: return the verdict of :meth:`_judge`."""
-        if self._rejection is not None:
-            reason, self._rejection = self._rejection, None
-            return SetParametersResult(successful=False, reason=reason)
-        return SetParametersResult(successful=True)
-
-    def _apply(self, parameters: List[Parameter]) -> None:
-        """Post-set callback: swap in the settings judged valid, then tell ``on_change``."""
-        if self._proposal is None:
-            return
-        (values, settings), self._proposal = self._proposal, None
-        old, self._values, self._settings = self._settings, values, settings
-        names = frozenset(p.name for p in parameters if p.name in SPECS)
-        self._node.get_logger().info('parameters set: ' + ', '.join(
-            f'{n}={values[n]!r}' for n in sorted(names)))
-        if self._on_change is not None:
-            self._on_change(old, settings, names)
-
-    def _guard_services(self) -> None:
-        """
-        Answer a malformed set-parameters request with a rejection instead of an exception.
-
-        rclpy's own parameter services raise on a ``ParameterValue`` of unknown type (``99
-        is not a valid Parameter.Type``) inside the executor and leave the request
-        unanswered. The guard catches that, logs one warning line naming the problem, and
-        answers every parameter of the request as not set, with the reason.
-        """
-        logger = self._node.get_logger()
-
-        # rclpy's service callbacks take and return its untyped request/response messages.
-        def guarded(callback: Callable[[Any, Any], Any],
-                    atomic: bool) -> Callable[[Any, Any], Any]:
-            def serve(request: Any, response: Any) -> Any:
-                try:
-                    return callback(request, response)
-                except (ValueError, TypeError) as error:
-                    reason = f'malformed request: {error}'
-                    logger.warning(f'set_parameters refused a {reason}')
-                    refusal = SetParametersResult(successful=False, reason=reason)
-                    if atomic:
-                        response.result = refusal
-                    else:
-                        response.results = [refusal for _ in request.parameters]
-                    return response
-            return serve
-
-        for service in self._node.services:
-            if service.srv_type in (SetParameters, SetParametersAtomically):
-                service.callback = guarded(service.callback,
-                                           service.srv_type is SetParametersAtomically)
+        unknown_is_obstacle=bool(values['unknown_is_obstacle']),
+        pose_timeout=float(values['pose_timeout']),  # type: ignore[arg-type]
+        replan_period=float(values['replan_period']),  # type: ignore[arg-type]
+        replan_hysteresis=float(values['replan_hysteresis']),  # type: ignore[arg-type]
+        arrival_tolerance=float(values['arrival_tolerance']),  # type: ignore[arg-type]
+        planning_markers=bool(values['planning_markers']))

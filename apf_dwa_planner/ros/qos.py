@@ -1,5 +1,5 @@
 """
-The QoS profiles of the planner's topics: all reliable, keep last, latched or volatile.
+The QoS profiles of the planner's topics: reliable (latched or volatile), poses best effort.
 
 Why each topic has its profile, and what matches it, is described once, in
 ``apf_dwa_msgs_notes/README.md`` (section "QoS compatibility").
@@ -51,3 +51,14 @@ OBSTACLE_VOLATILE_QOS = reliable_qos(OBSTACLE_DEPTH, latched=False)
 MAP_QOS = reliable_qos(1, latched=True)
 """QoS of ``map`` (subscription and the client's publisher): what map_server and
 slam_toolbox publish, so a map latched before or after the node starts is received."""
+
+POSE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                      reliability=ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.VOLATILE)
+"""QoS of ``pose`` and ``odom``: best effort, volatile, the newest only, so that it matches
+reliable, best-effort and transient-local publishers (AMCL's ``amcl_pose``, slam_toolbox's
+``pose``, a simulator's odometry)."""
+
+MARKERS_QOS = OUTPUT_QOS
+"""QoS of ``planning_markers``: reliable, transient local, the last array (RViz's display
+gets the markers of the last plan when it joins)."""

@@ -1,5 +1,5 @@
 """
-Bounded waits and service calls of a client node, and the planner's parameter services.
+Bounded waits and service calls of a client node: the planner's parameter services, ``cancel``.
 
 :class:`ServiceCaller` is the base of :class:`~apf_dwa_planner.ros.client.PlannerClient`:
 every wait spins the node's executor for at most its timeout and raises
@@ -10,7 +10,7 @@ soon as the watched planner process has ended.
 from __future__ import annotations
 
 import time
-from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 from apf_dwa_planner.ros.conversions import parameter_msg
 from apf_dwa_planner.ros.conversions import ParameterInput
@@ -27,6 +27,7 @@ from rclpy.client import Client
 from rclpy.executors import Executor
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
+from std_srvs.srv import Trigger
 
 DEFAULT_TIMEOUT = 10.0
 """Default bound in s of one parameter service call."""
@@ -64,6 +65,7 @@ class ServiceCaller:
         self._list_client = node.create_client(ListParameters, base + 'list_parameters')
         self.parameter_clients = (self._set_client, self._atomic_client, self._get_client,
                                   self._list_client)
+        self.cancel_client = node.create_client(Trigger, 'cancel')
 
     def spin_until(self, condition: Callable[[], object], timeout: float,
                    what: str = 'a condition') -> None:
@@ -133,6 +135,24 @@ class ServiceCaller:
             client.remove_pending_request(future)
             raise
         return future.result()
+
+    def cancel(self, timeout: float = DEFAULT_TIMEOUT) -> Tuple[bool, str]:
+        """
+        Call the planner's ``cancel`` (``std_srvs/srv/Trigger``): drop the active goal.
+
+        Parameters
+        ----------
+        timeout : float
+            Longest wait in s.
+
+        Returns
+        -------
+        tuple of (bool, str)
+            ``success`` (false when no goal was active) and ``message``.
+
+        """
+        response = self.call(self.cancel_client, Trigger.Request(), timeout, 'cancel')
+        return bool(response.success), str(response.message)
 
     def set_parameters(self, timeout: float = DEFAULT_TIMEOUT, *, atomically: bool = False,
                        parameters: Optional[Mapping[str, ParameterInput]] = None,

@@ -21,17 +21,24 @@ from std_msgs.msg import Header
 STATUS_NAME = 'apf_dwa_planner'
 """``DiagnosticStatus.name`` of every status."""
 
-ResultCode = Literal['SUCCESS', 'INVALID_GOAL', 'FRAME_MISMATCH', 'START_OCCUPIED',
-                     'GOAL_OCCUPIED', 'OUT_OF_BOUNDS', 'NO_VALID_PATH', 'TIMEOUT']
+ResultCode = Literal['SUCCESS', 'INVALID_GOAL', 'FRAME_MISMATCH', 'START_UNKNOWN',
+                     'START_OCCUPIED', 'GOAL_OCCUPIED', 'OUT_OF_BOUNDS', 'NO_VALID_PATH',
+                     'TIMEOUT', 'ARRIVED', 'CANCELED']
 """A value of the ``result`` key."""
 
 RESULT_CODES: Tuple[ResultCode, ...] = (
-    'SUCCESS', 'INVALID_GOAL', 'FRAME_MISMATCH', 'START_OCCUPIED', 'GOAL_OCCUPIED',
-    'OUT_OF_BOUNDS', 'NO_VALID_PATH', 'TIMEOUT')
+    'SUCCESS', 'INVALID_GOAL', 'FRAME_MISMATCH', 'START_UNKNOWN', 'START_OCCUPIED',
+    'GOAL_OCCUPIED', 'OUT_OF_BOUNDS', 'NO_VALID_PATH', 'TIMEOUT', 'ARRIVED', 'CANCELED')
 """Every value of the ``result`` key."""
 
-Trigger = Literal['goal', 'replan', 'service']
-"""A value of the ``trigger`` key: what the answer is for."""
+OK_CODES: Tuple[ResultCode, ...] = ('SUCCESS', 'ARRIVED', 'CANCELED')
+"""The codes of level ``OK``: every other one is a failure (level ``ERROR``)."""
+
+Trigger = Literal['goal', 'replan', 'service', 'pose', 'cancel']
+"""A value of the ``trigger`` key: what the answer is for (``pose``: the arrival)."""
+
+PATH_TRIGGERS: Tuple[Trigger, ...] = ('goal', 'replan', 'pose', 'cancel')
+"""The triggers whose status follows both paths (with the goal's stamp)."""
 
 KeyValues = Sequence[Tuple[str, str]]
 
@@ -130,8 +137,8 @@ NO_MAP = 'none'
 
 def result_status(header: Header, result: PlanResult, note: str, trigger: Trigger,
                   start: Sequence[float], goal: Sequence[float], obstacles: int,
-                  map_description: str = NO_MAP,
-                  map_stamp: str = NO_MAP) -> Tuple[DiagnosticArray, str]:
+                  map_description: str = NO_MAP, map_stamp: str = NO_MAP,
+                  extra: KeyValues = ()) -> Tuple[DiagnosticArray, str]:
     """
     Build the status of a plan.
 
@@ -153,6 +160,8 @@ def result_status(header: Header, result: PlanResult, note: str, trigger: Trigge
         The map planned on, e.g. ``'1700 x 1000 cells at 0.05 m'``; ``'none'`` without one.
     map_stamp : str
         Its ``header.stamp`` as ``'sec.nanosec'``; ``'none'`` without a map.
+    extra : sequence of (str, str)
+        Further keys, last (``start_source``, ``path``).
 
     Returns
     -------
@@ -178,9 +187,42 @@ def result_status(header: Header, result: PlanResult, note: str, trigger: Trigge
         ('obstacles', str(obstacles)),
         ('map', map_description),
         ('map_stamp', map_stamp),
+        *extra,
     ]
     msg = status_array(header, result.success, code, message, values)
     return msg, f'{trigger} {code} in {ms:.1f} ms: {message}'
+
+
+def event_status(header: Header, code: ResultCode, message: str, method: str,
+                 trigger: Trigger, extra: KeyValues = ()) -> DiagnosticArray:
+    """
+    Build the status of an answer without a plan: a refusal, an arrival, a cancel, no start.
+
+    Parameters
+    ----------
+    header : std_msgs.msg.Header
+        The answer's header.
+    code : str
+        The result code; level ``OK`` for the codes of :data:`OK_CODES`, else ``ERROR``.
+    message : str
+        The human-readable message.
+    method : str
+        The planning method in force.
+    trigger : str
+        What the answer is for.
+    extra : sequence of (str, str)
+        Further keys (``start``, ``goal``, ``map``, ...), after ``trigger``.
+
+    Returns
+    -------
+    diagnostic_msgs.msg.DiagnosticArray
+        The status, lengths ``nan`` and no plan's numbers.
+
+    """
+    values = [('raw_length', 'nan'), ('optimized_length', 'nan'),
+              ('planning_time_ms', '0.000'), ('iterations', '0'), ('escapes', '0'),
+              ('method', method), ('trigger', trigger), *extra]
+    return status_array(header, code in OK_CODES, code, message, values)
 
 
 def refusal_status(header: Header, code: ResultCode, reason: str, method: str,
@@ -204,14 +246,11 @@ def refusal_status(header: Header, code: ResultCode, reason: str, method: str,
     Returns
     -------
     msg : diagnostic_msgs.msg.DiagnosticArray
-        The status (lengths ``nan``, no ``start``, ``goal``, ``obstacles`` or ``map``
-        keys).
+        The status (:func:`event_status`: lengths ``nan``, no ``start``, ``goal``,
+        ``obstacles`` or ``map`` keys).
     line : str
         The log line, for example ``goal FRAME_MISMATCH: goal is in frame 'odom' ...``.
 
     """
-    values = [('raw_length', 'nan'), ('optimized_length', 'nan'),
-              ('planning_time_ms', '0.000'), ('iterations', '0'), ('escapes', '0'),
-              ('method', method), ('trigger', trigger)]
-    msg = status_array(header, False, code, f'{trigger} refused: {reason}', values)
+    msg = event_status(header, code, f'{trigger} refused: {reason}', method, trigger)
     return msg, f'{trigger} {code}: {reason}'

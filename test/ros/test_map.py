@@ -310,13 +310,15 @@ def test_a_real_map_of_10_8_cells_is_refused_before_any_array_is_made(room, logs
     big.data = array.array('b', bytes(10 ** 8))
     assert 10 ** 8 > MAX_CELLS and len(big.data) == 10 ** 8
     mark = logs.mark()
-    tracemalloc.start()
+    prepared = room.node.prepared_map
+    tracemalloc.start()      # it traces every thread: the map worker's allocations count
     try:
-        accepted = room.node.apply_map(big)
+        room.node.apply_map(big)          # checked and refused off the executor
+        room.spin_until(lambda: logs.since(mark, 'WARN', 'map refused'), 'the warning')
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()
-    assert not accepted
+    assert room.node.prepared_map is prepared
     assert peak < 1_000_000, f'{peak} bytes allocated while refusing the map'
     warnings = logs.since(mark, 'WARN')
     assert len(warnings) == 1 and '100000000 cells' in warnings[0], warnings
@@ -363,8 +365,9 @@ def test_occupied_threshold_switched_live_rederives_the_obstacles(make_harness, 
     mark = logs.mark()
     result = h.set_values(occupied_threshold=50)[0]
     assert result.successful, result.reason
-    assert len(logs.since(mark, 'INFO', 'map re-derived for occupied_threshold=50')) == 1
+    # Re-derived off the executor: the replan comes once the map is ready, after its line.
     assert h.answer(stamp, trigger='replan').status == 'GOAL_OCCUPIED'
+    assert len(logs.since(mark, 'INFO', 'map re-derived for occupied_threshold=50')) == 1
     _, status, _ = h.service(scene.goal)
     assert status['result'] == 'GOAL_OCCUPIED'
     # Refused values change nothing: the same map, the same rule, no replan.

@@ -520,7 +520,7 @@ def test_callback_exceptions_fail_the_test(h, monkeypatch):
     def broken(*args, **kwargs):
         raise RuntimeError('boom in a callback')
 
-    monkeypatch.setattr(h.node, '_run_plan', broken)
+    monkeypatch.setattr(h.node._goals, 'run_plan', broken)   # the one call of the core
     h.send_goal(1.0, 1.0)
     with pytest.raises(RuntimeError, match='boom in a callback'):
         h.spin_until(lambda: False, 'never', timeout=h.DEADLINE)

@@ -63,7 +63,8 @@ def test_schema_is_core_rows_then_node_rows():
     assert len(names) == len(set(names))
     assert [s.name for s in NODE_PARAMETERS] == [
         'frame_id', 'start', 'static_obstacles', 'method', 'replan_on_obstacle_change',
-        'occupied_threshold', 'unknown_is_obstacle']
+        'occupied_threshold', 'unknown_is_obstacle', 'pose_timeout', 'replan_period',
+        'replan_hysteresis', 'arrival_tolerance', 'planning_markers']
     assert SPECS['frame_id'].read_only and SPECS['frame_id'].default == 'map'
     threshold = SPECS['occupied_threshold']
     assert (threshold.kind, threshold.default, threshold.minimum, threshold.maximum) == (
