@@ -190,6 +190,8 @@ class NodeHarness:
     """Start of the random namespace."""
     FIRST_STAMP = 1001
     """Seconds of the first stamp of :meth:`next_stamp`."""
+    NODE_ARGS = None
+    """Command-line arguments of the planner node (``['--ros-args', '-r', ...]``), if any."""
 
     def __init__(self, domain_id, overrides, setup=None):
         self.ctx = Context()
@@ -203,7 +205,7 @@ class NodeHarness:
         self.kept = setup(self) if setup is not None else None
         params = [Parameter(name, value=value) for name, value in overrides.items()]
         self.node = PlannerNode(context=self.ctx, namespace=self.ns,
-                                parameter_overrides=params)
+                                parameter_overrides=params, cli_args=self.NODE_ARGS)
         self.executor.add_node(self.node)
         self.raw = self.client.raw_paths
         self.optimized = self.client.optimized_paths

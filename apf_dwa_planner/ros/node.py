@@ -264,14 +264,15 @@ class PlannerNode(Node):
         """Take a pose as the start unless refused (a warning); end the goal on arrival."""
         problem = self._starts.take(pose, header, source, self._now_ns())
         if problem is not None:
+            logger = self.get_logger()    # a throttle per call site: one per source
             if source == 'initialpose':
-                self.get_logger().warning(f'initialpose ignored: {problem}')
-            elif source == 'odom' and problem.startswith('odom is in frame'):
-                self.get_logger().warning(f'odom ignored: {problem}',
-                                          throttle_duration_sec=ODOM_FRAME_THROTTLE_S)
+                logger.warning(f'initialpose ignored: {problem}')
+            elif source == 'odom':
+                frame = problem.startswith('odom is in frame')
+                logger.warning(f'odom ignored: {problem}', throttle_duration_sec=(
+                    ODOM_FRAME_THROTTLE_S if frame else WARN_THROTTLE_S))
             else:
-                self.get_logger().warning(f'{source} ignored: {problem}',
-                                          throttle_duration_sec=WARN_THROTTLE_S)
+                logger.warning(f'pose ignored: {problem}', throttle_duration_sec=WARN_THROTTLE_S)
             return False
         goal, tolerance = self._goals.goal, self.settings.arrival_tolerance
         if goal is not None and arrived(self.start, goal.xy, tolerance) \

@@ -27,8 +27,10 @@ from apf_dwa_planner.ros.outputs import Outputs
 from apf_dwa_planner.ros.parameters import NodeSettings
 from apf_dwa_planner.ros.replanning import Choice
 from apf_dwa_planner.ros.replanning import PathKeeper
+from apf_dwa_planner.ros.replanning import way_out
 from apf_dwa_planner.ros.start_tracker import default_start_note
 from apf_dwa_planner.ros.start_tracker import StartTracker
+from apf_dwa_planner.ros.start_tracker import STREAMS
 from apf_dwa_planner.ros.status import ResultCode
 from apf_dwa_planner.ros.status import Trigger
 from builtin_interfaces.msg import Time
@@ -177,6 +179,15 @@ class GoalPlanning:
             return
         start = self._starts.start
         result = self.run_plan(start.xy, goal.xy)
+        planned_from, out_note = start.xy, ''
+        margin = settings.config.safety_margin
+        if result.status is PlanStatus.START_OCCUPIED and start.source in STREAMS and margin:
+            found = way_out(start.xy, margin, lambda p: self.run_plan(p, goal.xy))
+            if found is not None:
+                out_note = (f'the robot is too near an obstacle ({result.message}): planned '
+                            f'from ({found[0][0]:.3f}, {found[0][1]:.3f}), the nearest point '
+                            f'round it found with the clearance')
+                planned_from, result = found
         choice = Choice(result.raw_path, result.optimized_path, False, '')
         if result.success and trigger == 'replan' and self._starts.stream_seen:
             choice = self.paths.choose(result, start.xy, settings.replan_hysteresis,
@@ -190,7 +201,7 @@ class GoalPlanning:
             self.paths.clear()
         if not choice.kept and settings.planning_markers:
             self._out.plan_markers(result, header)
-        notes = [goal.note, choice.note, self.start_note(result)]
+        notes = [goal.note, out_note, choice.note, self.start_note(result)]
         if choice.kept:       # the status gives the lengths of the paths published
             result = dataclasses.replace(
                 result, raw_path=choice.raw, optimized_path=choice.optimized,
@@ -198,7 +209,7 @@ class GoalPlanning:
                 optimized_length=path_length(choice.optimized),
                 message=f'new plan: {result.message}')
         path = ('kept' if choice.kept else 'new') if result.success else 'none'
-        self.report(result, header, start.xy, goal.xy, notes, trigger, self.tail(path))
+        self.report(result, header, planned_from, goal.xy, notes, trigger, self.tail(path))
 
     def finish(self, code: ResultCode, trigger: Trigger, message: str) -> None:
         """End the active goal (arrival, cancel): empty paths, one ``OK`` status."""

@@ -17,15 +17,22 @@ paths go out (:meth:`PathKeeper.choose`):
   optimized path is shorter than the rest by more than ``replan_hysteresis`` of the rest.
   Otherwise the trimmed current paths are published again, so that a controller does not see
   the path flicker between ways round.
+
+A robot that a new map or new obstacles find within ``safety_margin`` of an obstacle (its
+pose is then ``START_OCCUPIED`` for the core) would stand still for good: nothing moves it,
+so nothing changes. For a start from a pose stream, :func:`way_out` plans instead from the
+nearest point round the robot, up to ``safety_margin`` away, that keeps the margin; the
+path then begins there, clear by the margin like every path, and the status says so.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Optional, Tuple
+from typing import Callable, Optional, Tuple
 
 from apf_dwa_planner.core import PlanResult
+from apf_dwa_planner.core import PlanStatus
 from apf_dwa_planner.core.geometry import path_length
 from apf_dwa_planner.core.geometry import segments_clear
 from apf_dwa_planner.core.grid import PreparedMap
@@ -226,6 +233,101 @@ class PathKeeper:
                       f'kept the current path trimmed at the robot ({rest:.3f} m to go): the '
                       f'new one ({length:.3f} m) is not shorter by more than '
                       f'replan_hysteresis = {hysteresis:g} of it')
+
+
+WAY_OUT_RINGS = (0.25, 0.5, 0.75, 1.0)
+"""Radii of the rings :func:`way_out` tries, as shares of ``safety_margin``."""
+WAY_OUT_POINTS = 16
+"""Points on each ring."""
+
+
+def way_out(robot: Tuple[float, float], margin: float,
+            plan_from: Callable[[Tuple[float, float]], PlanResult]
+            ) -> Optional[Tuple[Tuple[float, float], PlanResult]]:
+    """
+    Plan from the nearest point round a robot whose own pose is too near an obstacle.
+
+    The points of rings of :data:`WAY_OUT_RINGS` x ``margin`` round the robot, the nearest
+    ring first (:data:`WAY_OUT_POINTS` on each, from east anticlockwise), are tried as the
+    start until the core takes one (its answer is neither ``START_OCCUPIED`` nor a start
+    off the map or the world).
+
+    Parameters
+    ----------
+    robot : tuple of float
+        The robot's position in m (the core's ``START_OCCUPIED`` start).
+    margin : float
+        ``safety_margin`` in m.
+    plan_from : callable
+        ``plan_from(start) -> PlanResult``: the plan to the goal from another start.
+
+    Returns
+    -------
+    tuple or None
+        The start taken and its plan (a success or another failure), or ``None`` when no
+        point within ``margin`` of the robot keeps the margin.
+
+    """
+    for share in WAY_OUT_RINGS:
+        radius = share * margin
+        for k in range(WAY_OUT_POINTS):
+            angle = 2.0 * math.pi * k / WAY_OUT_POINTS
+            start = (robot[0] + radius * math.cos(angle), robot[1] + radius * math.sin(angle))
+            result = plan_from(start)
+            if result.status is PlanStatus.START_OCCUPIED or (
+                    result.status is PlanStatus.OUT_OF_BOUNDS
+                    and result.message.startswith('start')):
+                continue
+            return start, result
+    return None
+
+
+def way_changed(previous: FloatArray, new: FloatArray, length_share: float = 0.15,
+                midpoint_gap: float = 1.0) -> bool:
+    """
+    Whether a new path goes another way round than the rest of the previous one.
+
+    The measure of path stability (issue 15's targets): ``previous`` is trimmed at the new
+    path's first point (the robot); the way changed when the new path's length differs
+    from that rest's by more than ``length_share`` of the rest, or when their midpoints (half
+    way along each) lie more than ``midpoint_gap`` m apart.
+
+    Parameters
+    ----------
+    previous, new : ndarray, shape (N, 2)
+        The previous published path and the new one, in m.
+    length_share : float
+        Largest relative length difference of the same way round.
+    midpoint_gap : float
+        Largest distance in m between the midpoints of the same way round.
+
+    Returns
+    -------
+    bool
+
+    Examples
+    --------
+    >>> straight = np.array([[0.0, 0.0], [4.0, 0.0]])
+    >>> detour = np.array([[0.0, 0.0], [2.0, 2.0], [4.0, 0.0]])
+    >>> way_changed(straight, straight[::-1][::-1]), way_changed(straight, detour)
+    (False, True)
+
+    """
+    rest, _ = trim(previous, (float(new[0][0]), float(new[0][1])))
+    a, b = path_length(rest), path_length(new)
+    if abs(b - a) > length_share * max(a, 1e-9):
+        return True
+    return float(np.hypot(*(_midpoint(rest) - _midpoint(new)))) > midpoint_gap
+
+
+def _midpoint(path: FloatArray) -> FloatArray:
+    """Return the point half way along a polyline."""
+    if len(path) == 1:
+        return path[0]
+    steps = np.hypot(*np.diff(path, axis=0).T)
+    along = np.concatenate([[0.0], np.cumsum(steps)])
+    half = 0.5 * along[-1]
+    return np.array([np.interp(half, along, path[:, 0]), np.interp(half, along, path[:, 1])])
 
 
 def arrived(robot: Tuple[float, float], goal: Tuple[float, float], tolerance: float) -> bool:

@@ -88,7 +88,7 @@ class SimLink:
         return int(self.node.get_clock().now().nanoseconds)
 
     def publish_pose(self, x: float, y: float, yaw: float = 0.0,
-                     stamp: Optional[Stamp] = None) -> None:
+                     stamp: Optional[Stamp] = None, frame_id: Optional[str] = None) -> None:
         """
         Publish the robot's pose.
 
@@ -100,10 +100,12 @@ class SimLink:
             Heading in rad.
         stamp : tuple of int, optional
             ``header.stamp``; the node's clock now by default (``(0, 0)`` for a zero stamp).
+        frame_id : str, optional
+            ``header.frame_id``; :attr:`frame_id` by default.
 
         """
         msg = Odometry() if self.odom else PoseWithCovarianceStamped()
-        msg.header.frame_id = self.frame_id
+        msg.header.frame_id = self.frame_id if frame_id is None else frame_id
         if stamp is None:
             msg.header.stamp = self.node.get_clock().now().to_msg()
         else:

@@ -127,17 +127,21 @@ class MissionRun:
         Seconds between two published maps.
     grow : bool
         Publish only the box round what was seen (a growing map).
+    known : bool
+        The whole truth is known from the start (a static, fully known map).
 
     """
 
     def __init__(self, client: PlannerClient, world: World, speed: float = 1.0,
                  sensor_range: float = SENSOR_RANGE, rate: float = 20.0,
-                 map_period: float = 1.0, grow: bool = False) -> None:
+                 map_period: float = 1.0, grow: bool = False, known: bool = False) -> None:
         self.client = client
         self.world = world
         self.link = SimLink(client.node, client.frame_id)
         self.robot = SimRobot(self.link, world.start, speed, rate)
         self.reveal = Reveal(world.truth, world.resolution, world.origin, sensor_range)
+        if known:
+            self.reveal.known[:] = self.reveal.truth
         self.mapper = SimMapper(client, self.link, self.reveal, lambda: self.robot.position,
                                 map_period, min(0.2, map_period), grow)
 
