@@ -96,6 +96,8 @@ class PathFollower:
             if step >= gap - 1e-12:
                 self.position = target.copy()
                 self._route = self._route[1:]
+                if len(self._route) and moved < distance:    # a corner passed: keep it
+                    self.trajectory.append((float(target[0]), float(target[1])))
         if moved > 0.0:
             self.trajectory.append((float(self.position[0]), float(self.position[1])))
         return moved
