@@ -6,6 +6,9 @@
 #   make bench   set up .venv if needed, run the benchmarks (figures in out/bench)
 #   make bench-maps  only the targets of issue 10 on occupancy maps (out/bench/maps.json;
 #                QUICK=1 for a smoke run of a few seconds)
+#   make bench-missions  only the targets of issue 15: a robot in a world being mapped (missions
+#                in unknown and known maps, 4,000 x 4,000 maps that stream; out/bench/missions.json;
+#                QUICK=1 for a smoke run of about two minutes)
 #   make bench-compare  the headline figures of issue 8 before the core rewrite (0bb6da3, or
 #                BASE=<git revision>) and now, side by side (out/bench/compare.txt)
 #   make venv    only set up .venv: ROS 2 Jazzy Python wheels and tools from PyPI, then this
@@ -29,7 +32,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE
 # start-up variables) must not mix its Python packages and libraries into it.
 unexport PYTHONPATH AMENT_PREFIX_PATH LD_LIBRARY_PATH _ROS_WHEELS_BOOTSTRAP_COMPLETE
 
-.PHONY: demo test bench bench-maps bench-compare venv clean distclean
+.PHONY: demo test bench bench-maps bench-missions bench-compare venv clean distclean
 
 demo: venv
 	MPLBACKEND=Agg $(VENV_PYTHON) -m apf_dwa_planner.tools.demo
@@ -46,6 +49,9 @@ bench: venv
 
 bench-maps: venv
 	MPLBACKEND=Agg $(VENV_PYTHON) bench/maps.py $(if $(QUICK),--quick)
+
+bench-missions: venv
+	MPLBACKEND=Agg $(VENV_PYTHON) bench/missions.py $(if $(QUICK),--quick)
 
 BASE ?= 0bb6da3
 bench-compare: venv

@@ -2,7 +2,8 @@
 Run every benchmark in order and print the summary the README quotes (``make bench``).
 
 Order: speed, local minima, shortening, optimality, the targets of issue 8, the targets of
-issue 10 on occupancy maps (:mod:`maps`; ``--skip-maps`` leaves them out), ROS round trip.
+issue 10 on occupancy maps (:mod:`maps`; ``--skip-maps`` leaves them out), ROS round trip, the
+targets of issue 15 for a moving robot (:mod:`missions`; ``--skip-missions`` leaves them out).
 The scene set is built once (seeded; 200 solvable random scenes per random group and as many
 unbounded twins, 20 with ``--quick``; 80 U traps; the unsolvable scenes). The improved and
 classic plans are made once, each timed as the minimum of ``--repeats`` runs (3), and shared
@@ -182,9 +183,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     add_common_arguments(parser)
     parser.add_argument('--goals', type=int, default=None,
                         help='goals of the ROS round trip (default 200, 20 with --quick)')
-    parser.add_argument('--skip-ros', action='store_true', help='skip the ROS round trip')
+    parser.add_argument('--skip-ros', action='store_true',
+                        help='skip the parts that run the node: the ROS round trip and the '
+                             'missions of issue 15')
     parser.add_argument('--skip-maps', action='store_true',
                         help='skip the targets of issue 10 on occupancy maps')
+    parser.add_argument('--skip-missions', action='store_true',
+                        help='skip the targets of issue 15 (a robot in a world being mapped)')
     parser.add_argument('--repeats', type=int, default=3,
                         help='runs per timed plan of the targets, the minimum is kept (3)')
     args = parser.parse_args(argv)
@@ -243,7 +248,24 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         if 'error' in results['ros_roundtrip'] and 'ros_roundtrip' not in failed:
             failed.append('ros_roundtrip')
 
+    # Issue 15's part: its own module, its summary after the others'.
+    mission_lines: List[str] = []
+    if not (args.skip_missions or args.skip_ros):
+        _section('h. targets of issue 15: a robot in a world being mapped')
+
+        def mission_part() -> Dict[str, Any]:
+            import missions  # rclpy and the simulation are imported only when it runs
+            done = missions.run(quick=args.quick, out=folder, seed=args.seed)
+            mission_lines.extend(missions.summary_lines(done))
+            return done
+
+        outcome = _guard('missions', mission_part, failed)
+        if 'error' in outcome:
+            mission_lines.append(f'Targets of issue 15: not measured: {outcome["error"]}')
+
     text = summary_text(results, n_random, args.quick, map_results)
+    if mission_lines:
+        text += '\n\n' + '\n'.join(mission_lines)
     _section('SUMMARY')
     print(text)
     (folder / 'summary.txt').write_text(text + '\n')

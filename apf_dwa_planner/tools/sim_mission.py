@@ -143,7 +143,7 @@ class MissionRun:
         if known:
             self.reveal.known[:] = self.reveal.truth
         self.mapper = SimMapper(client, self.link, self.reveal, lambda: self.robot.position,
-                                map_period, min(0.2, map_period), grow)
+                                map_period, map_period / 5.0, grow)
 
     def close(self) -> None:
         """Stop the robot and the mapper."""
