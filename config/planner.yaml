@@ -66,8 +66,9 @@ apf_dwa_planner:
     # A cell of the map (nav_msgs/OccupancyGrid on map) whose occupancy value (0..100, percent)
     # is at or above this is an obstacle; below it the cell is free. integer: 1 to 100
     occupied_threshold: 65
-    # Whether the unknown cells (-1) of the map are obstacles; false (for exploration): they
-    # are free, but those that touch an occupied cell stay obstacles. bool
+    # Whether the unknown cells (-1) of the map are obstacles; false (the setting for
+    # exploration): they are free, except those that touch an occupied cell (the hidden side of
+    # a wall). bool
     unknown_is_obstacle: true
     # Once a pose stream (pose, odom) has been seen, a start older than this is not used: the
     # plan ends START_UNKNOWN; 0: no limit [s]. double: 0 to 3600 s

@@ -69,7 +69,7 @@ class Answer:
 
     @property
     def trigger(self) -> str:
-        """Return what the answer is for: ``goal``, ``replan``, ``service``, ``pose``, ...."""
+        """Return what the answer is for: goal, replan, service, pose (arrival) or cancel."""
         return self.values.get('trigger', '')
 
 

@@ -73,8 +73,9 @@ NODE_PARAMETERS: Tuple[ParameterSpec, ...] = (
         minimum=1, maximum=100),
     ParameterSpec(
         'unknown_is_obstacle', 'bool', True,
-        'Whether the unknown cells (-1) of the map are obstacles; false (for exploration): '
-        'they are free, but those that touch an occupied cell stay obstacles'),
+        'Whether the unknown cells (-1) of the map are obstacles; false (the setting for '
+        'exploration): they are free, except those that touch an occupied cell (the hidden '
+        'side of a wall)'),
     ParameterSpec(
         'pose_timeout', 'double', 1.0,
         'Once a pose stream (pose, odom) has been seen, a start older than this is not used: '

@@ -8,6 +8,7 @@ and :mod:`apf_dwa_planner.ros.plan_markers`. No ROS graph: messages are built an
 directly; the worker is a plain thread, waited for with bounded waits.
 """
 
+from pathlib import Path
 import threading
 
 from apf_dwa_planner.core import plan
@@ -26,6 +27,8 @@ from apf_dwa_planner.ros.replanning import way_changed
 from apf_dwa_planner.ros.replanning import way_out
 from apf_dwa_planner.ros.start_tracker import default_start_note
 from apf_dwa_planner.ros.start_tracker import StartTracker
+from apf_dwa_planner.ros.status import PATH_TRIGGERS
+from apf_dwa_planner.ros.status import RESULT_CODES
 from apf_dwa_planner.tools import maps
 from geometry_msgs.msg import Pose
 import numpy as np
@@ -34,6 +37,7 @@ from std_msgs.msg import Header
 from visualization_msgs.msg import Marker
 
 S = 1_000_000_000   # ns per s
+CONTRACT = Path(__file__).resolve().parents[2] / 'apf_dwa_msgs_notes' / 'README.md'
 NO_CIRCLES = np.zeros((0, 3))
 DETOUR = np.array([[0.0, 0.0], [2.0, 2.0], [4.0, 0.0]])     # 5.657 m round a rock at (2, 0)
 
@@ -296,3 +300,12 @@ def test_planning_markers_show_minima_escapes_and_hit_points_by_namespace():
         tuple(result.raw_path[escape.hit_index]))
     plain = plan((0.0, 0.0), (6.0, 0.0), [], PlannerConfig())
     assert [m.action for m in planning_markers(plain, header()).markers] == [Marker.DELETEALL]
+
+
+def test_the_message_contract_names_every_code_trigger_topic_and_key():
+    text = CONTRACT.read_text(encoding='utf-8')
+    names = [*RESULT_CODES, *PATH_TRIGGERS, 'service', 'pose', 'odom', 'planning_markers',
+             'cancel', 'std_srvs/srv/Trigger', 'pose_timeout', 'replan_period',
+             'replan_hysteresis', 'arrival_tolerance', 'start_source', 'path',
+             'local_minima', 'hit_points', 'escape_boundary', 'escape_navigation']
+    assert [n for n in names if f'`{n}`' not in text] == []
