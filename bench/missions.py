@@ -206,6 +206,14 @@ def streaming(quick: bool, seed: int, folder: Path) -> Dict[str, Any]:
             while not ready(client.plan(None, goals[0], 60.0)):
                 if time.monotonic() > deadline:
                     raise RuntimeError('the first big map was never ready')
+            calm: List[float] = []                # the same goals, no map in preparation
+            for goal in goals[:20]:
+                stamp = client.send_goal(*goal)
+                sent_at = time.perf_counter()
+                client.wait_for_answer(stamp, 30.0)
+                client.spin_until(lambda: client.arrival(stamp, 'optimized_path') is not None,
+                                  30.0, 'the path')
+                calm.append(1e3 * (client.arrival(stamp, 'optimized_path') - sent_at))
             began = time.monotonic()
             next_map, next_goal, variant, published = began + 2.0, began, 0, [first]
             while time.monotonic() - began < duration:
@@ -239,6 +247,7 @@ def streaming(quick: bool, seed: int, folder: Path) -> Dict[str, Any]:
     return {'size': size, 'goals': len(sent), 'answered': len(latency),
             'maps_published': len(published), 'maps_used': len(on_maps),
             'latency_ms': stats(latency), 'planning_ms': stats(planning),
+            'calm_latency_ms': stats(calm),
             'callbacks': callbacks, 'exit_code': code,
             'successes': sum(1 for a in answers if a is not None and a.success)}
 
@@ -303,6 +312,10 @@ def summary_lines(res: Dict[str, Any]) -> List[str]:
                      f'{fmt(stream["planning_ms"]["median"], 1)} ms, p95 '
                      f'{fmt(stream["planning_ms"]["p95"], 1)} ms; longest callbacks: '
                      + ', '.join(f'{t:.1f} ms {n}' for t, n in longest[:3]))
+        calm = stream.get('calm_latency_ms', {})
+        lines.append(f'  the same goals on the same map with no map in preparation: goal -> '
+                     f'path median {fmt(calm.get("median", math.nan), 1)} ms, p95 '
+                     f'{fmt(calm.get("p95", math.nan), 1)} ms')
         kinds = stream.get('callbacks', {}).get('by_kind', {})
         lines.append('  longest callback of each kind (a goal, a replan or a plan service call '
                      'plans inside its callback; the map is prepared off the executor): '

@@ -28,6 +28,10 @@ it, so they come last), the core plans on the same cells with the node's
 ``occupied_threshold`` and ``unknown_is_obstacle``, and the picture shows the grid under the
 paths; a line under the table describes each map.
 
+The exploration scene comes last (:mod:`~apf_dwa_planner.tools.demo_explore`, scene
+``explore``, over ROS only): the robot drives to a goal in the example office that it has
+never seen, the map revealed as it goes; ``explore.png`` and ``explore.gif``.
+
 A scene where a method fails is shown as failed. The exit code is 0 unless the ROS pipeline
 itself broke (the node did not start or died, a parameter call was refused, a response
 never came): then 1. Bad options exit with 2. ``--no-ros`` plans with the core only and
@@ -53,6 +57,7 @@ from apf_dwa_planner.core import PlannerConfig
 from apf_dwa_planner.tools.cli import run_tool
 from apf_dwa_planner.tools.cli import ToolParser
 from apf_dwa_planner.tools.cli import UsageError
+from apf_dwa_planner.tools.demo_explore import EXPLORE_SCENE
 from apf_dwa_planner.tools.demo_maps import DEFAULT_RULE
 from apf_dwa_planner.tools.demo_maps import demo_map
 from apf_dwa_planner.tools.demo_maps import DemoMap
@@ -215,8 +220,8 @@ def _parser() -> ToolParser:
                              '(default: %(default)s)')
     parser.add_argument('--scenes', default=None, metavar='A,B',
                         help=f'comma-separated scene names (default: all: '
-                             f'{", ".join([*BUILTIN_SCENES, *MAP_SCENES])}; the map scenes '
-                             'come last)')
+                             f'{", ".join([*BUILTIN_SCENES, *MAP_SCENES, EXPLORE_SCENE])}; '
+                             'the map scenes come last, then the exploration)')
     parser.add_argument('--no-ros', action='store_true',
                         help='plan in-process with the core only (same table and pictures)')
     parser.add_argument('--params-file', default=None, metavar='YAML',
@@ -250,7 +255,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 
 def _scenes(text: Optional[str]) -> Tuple[List[Scene], List[DemoMap]]:
     """Return the circle and the map scenes ``--scenes`` names (all by default)."""
-    known = [*BUILTIN_SCENES, *MAP_SCENES]
+    known = [*BUILTIN_SCENES, *MAP_SCENES, EXPLORE_SCENE]
     names = known if not text else [n.strip() for n in text.split(',') if n.strip()]
     unknown = [n for n in names if n not in known]
     if unknown or not names:
@@ -273,6 +278,8 @@ def _run(args: argparse.Namespace) -> int:
     out_dir = Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
     started = time.monotonic()
+    if not scenes and not maps:                       # only the exploration
+        return _explore(args, out_dir, params_file, started)
     source: Source = 'core' if args.no_ros else 'ROS'
     say(f'{len(scenes) + len(maps)} scene(s), methods {" and ".join(DEMO_METHODS)}, numbers from '
         f'{source}, pictures into {out_dir}')
@@ -295,6 +302,22 @@ def _run(args: argparse.Namespace) -> int:
     print(format_table(reports, source), flush=True)
     print()
     write_pictures(reports, out_dir, source)
+    return _explore(args, out_dir, params_file, started)
+
+
+def _explore(args: argparse.Namespace, out_dir: Path, params_file: Optional[Path],
+             started: float) -> int:
+    """Run the exploration scene when it was asked for (over ROS only); say done."""
+    wanted = not args.scenes or EXPLORE_SCENE in [n.strip() for n in args.scenes.split(',')]
+    if wanted and args.no_ros:
+        say(f'{EXPLORE_SCENE}: skipped (it needs ROS: the node and the simulated robot)')
+    elif wanted:
+        from apf_dwa_planner.tools.demo_explore import run_exploration
+        try:
+            run_exploration(out_dir, params_file)
+        except PipelineError as error:
+            print(f'[demo] the ROS pipeline broke: {error}', file=sys.stderr, flush=True)
+            return 1
     say(f'done in {time.monotonic() - started:.1f} s; the pictures are in '
         f'{out_dir.resolve()}')
     return 0

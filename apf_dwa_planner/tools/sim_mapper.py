@@ -154,6 +154,8 @@ class SimMapper:
     ----------
     stamps : list of tuple of int
         The stamp of every map published, in order.
+    on_publish : callable or None
+        Called after every map published (a recorder of the mission's frames).
 
     """
 
@@ -169,6 +171,7 @@ class SimMapper:
         self.grow = grow
         self.stamps: list = []
         self.shapes: list = []
+        self.on_publish: Optional[Callable[[], None]] = None
         self._timers: Optional[Tuple[object, object]] = None
 
     def look(self) -> None:
@@ -181,6 +184,8 @@ class SimMapper:
         values, origin = self.reveal.view(self.grow)
         self.stamps.append(self.client.set_map(values, self.reveal.resolution, origin))
         self.shapes.append(values.shape)
+        if self.on_publish is not None:
+            self.on_publish()
 
     def start(self) -> None:
         """Publish the first map now, then look and publish on the timers."""

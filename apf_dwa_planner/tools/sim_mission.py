@@ -86,6 +86,10 @@ class MissionResult:
         ``replan`` answers for the goal; ``kept`` of them republished the current path.
     maps : int
         Maps published during the mission.
+    frames : list of tuple
+        With ``record``: at every map published, ``(k, n, known)``: the first ``k`` points
+        of ``trajectory`` were driven and the first ``n`` of ``paths`` taken, and ``known``
+        was the map.
 
     """
 
@@ -99,6 +103,7 @@ class MissionResult:
     replans: int
     kept: int
     maps: int
+    frames: List[Tuple[int, int, Int8Array]] = field(default_factory=list)
 
     @property
     def driven(self) -> float:
@@ -129,12 +134,15 @@ class MissionRun:
         Publish only the box round what was seen (a growing map).
     known : bool
         The whole truth is known from the start (a static, fully known map).
+    record : bool
+        Keep a frame at every map published (:attr:`MissionResult.frames`).
 
     """
 
     def __init__(self, client: PlannerClient, world: World, speed: float = 1.0,
                  sensor_range: float = SENSOR_RANGE, rate: float = 20.0,
-                 map_period: float = 1.0, grow: bool = False, known: bool = False) -> None:
+                 map_period: float = 1.0, grow: bool = False, known: bool = False,
+                 record: bool = False) -> None:
         self.client = client
         self.world = world
         self.link = SimLink(client.node, client.frame_id)
@@ -144,6 +152,15 @@ class MissionRun:
             self.reveal.known[:] = self.reveal.truth
         self.mapper = SimMapper(client, self.link, self.reveal, lambda: self.robot.position,
                                 map_period, map_period / 5.0, grow)
+        self.frames: List[Tuple[int, int, Int8Array]] = []
+        if record:
+            self.mapper.on_publish = self._record
+
+    def _record(self) -> None:
+        """Keep a frame: how far the robot drove, the paths it took, the map."""
+        follower = self.robot.follower
+        self.frames.append((len(follower.trajectory), len(follower.taken),
+                            self.reveal.known.copy()))
 
     def close(self) -> None:
         """Stop the robot and the mapper."""
@@ -224,4 +241,4 @@ class MissionRun:
             trajectory=np.asarray(self.robot.follower.trajectory, dtype=np.float64),
             paths=list(self.robot.follower.taken), known=self.reveal.known.copy(),
             origin=self.reveal.origin, seconds=seconds, replans=len(replans), kept=kept,
-            maps=len(self.mapper.stamps))
+            maps=len(self.mapper.stamps), frames=list(self.frames))
