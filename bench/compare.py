@@ -47,6 +47,7 @@ from common import random_count
 from common import REPO_ROOT
 from common import stats
 from common import table
+from compare_worker import EXTRA_MODES
 import scene_set
 from scene_set import BenchScene
 import targets
@@ -293,6 +294,34 @@ def compare_table(before: Dict[str, Any], after: Dict[str, Any],
     return table(['figure', 'target (issue 8)', names[0], names[1], 'after meets'], rows)
 
 
+def identical_paths(before: Sequence[Dict[str, Any]], after: Sequence[Dict[str, Any]]
+                    ) -> List[str]:
+    """
+    Return one line per path kind: in how many scenes both revisions gave the same path.
+
+    The same path means the same status and the same coordinates, bit for bit (the
+    fingerprints of :func:`compare_worker.digest`); records without fingerprints (an old
+    worker) are left out.
+    """
+    a = {r['name']: r for r in before if 'digest' in r}
+    b = {r['name']: r for r in after if 'digest' in r}
+    names = sorted(set(a) & set(b))
+    lines = []
+    kinds = ['raw', 'classic', 'paper'] + [m for m in EXTRA_MODES if any(
+        m in a[n]['digest'] and m in b[n]['digest'] for n in names)]
+    for kind in kinds:
+        both = [n for n in names if kind in a[n]['digest'] and kind in b[n]['digest']]
+        same = [n for n in both if a[n]['digest'][kind] == b[n]['digest'][kind]
+                and a[n]['status'] == b[n]['status']]
+        label = {'raw': 'raw path (improved)', 'classic': 'raw path (classic)',
+                 'paper': 'paper-shortened path'}.get(kind, f'{kind}-shortened path')
+        differ = sorted(set(both) - set(same))
+        lines.append(f'  identical {label}: {len(same)} of {len(both)} scenes'
+                     + (f' (differ: {", ".join(differ[:5])}{" ..." if len(differ) > 5 else ""})'
+                        if differ else ''))
+    return lines
+
+
 def _finite(value: Any) -> Any:
     """Return ``value`` with NaN and inf replaced by None (strict JSON)."""
     if isinstance(value, dict):
@@ -352,7 +381,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     text = (f'before/after ({"TINY" if args.tiny else "QUICK" if args.quick else "full"} set, '
             f'{len(scenes)} scenes; before = {args.base}, after = {head_label}; times: min of '
             f'{args.repeats} runs, this machine, one run)\n'
-            + compare_table(hb, ha, (args.base, head_label)))
+            + compare_table(hb, ha, (args.base, head_label))
+            + '\nthe same paths, point for point, in both revisions:\n'
+            + '\n'.join(identical_paths(before['records'], after['records'])))
     print('\n' + text)
     (folder / 'compare.txt').write_text(text + '\n', encoding='utf-8')
     (folder / 'compare.json').write_text(json.dumps(_finite(

@@ -12,12 +12,14 @@ Per scene it records the improved plan with the ``paper`` shortening (status, ra
 length, escapes, overshoot, wall time as the minimum of ``--repeats`` runs; a run slower than
 0.1 s is not repeated), the classic plan (status, time), and for solvable scenes that the
 improved plan solved, one plan each with ``optimal`` and, where the revision has it, ``taut``
-shortening (status and shortened length).
+shortening (status and shortened length); and a fingerprint of every path (:func:`digest`),
+so that two revisions' paths can be compared point for point.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import sys
 import time
@@ -28,6 +30,13 @@ import numpy as np
 
 SLOW_RUN = 0.1
 """A plan slower than this (s) is not repeated."""
+
+
+def digest(path: Any) -> str:
+    """Return a fingerprint of a path's coordinates (sha1 of its float64 bytes)."""
+    data = np.ascontiguousarray(np.asarray(path, dtype=np.float64).reshape(-1, 2))
+    return hashlib.sha1(data.tobytes()).hexdigest()[:20]
+
 
 EXTRA_MODES = ('optimal', 'taut')
 """Shortening modes measured besides ``paper`` when the revision offers them."""
@@ -98,6 +107,8 @@ def run_scenes(scenes: Sequence[Dict[str, Any]], plan: Callable[..., Any],
             'fallback': sum(1 for e in imp.escapes if getattr(e, 'fallback', False)),
             'overshoot': beyond, 'classic_status': cls.status.value, 'classic_s': t_cls,
             'short': {}, 'short_status': {},
+            'digest': {'raw': digest(imp.raw_path), 'paper': digest(imp.optimized_path),
+                       'classic': digest(cls.raw_path)},
         }
         if ok and scene['solvable']:
             for mode in modes:
@@ -108,6 +119,7 @@ def run_scenes(scenes: Sequence[Dict[str, Any]], plan: Callable[..., Any],
                 good = res.status.value == 'SUCCESS'
                 record['short'][mode] = float(res.optimized_length) if good else None
                 record['short_status'][mode] = res.status.value
+                record['digest'][mode] = digest(res.optimized_path)
         records.append(record)
         now = time.monotonic()
         if log is not None and (now - last >= 5.0 or i + 1 == len(scenes)):

@@ -1,9 +1,11 @@
 """
 Run every benchmark in order and print the summary the README quotes (``make bench``).
 
-Order: speed, local minima, shortening, optimality, the targets of issue 8, the targets of
-issue 10 on occupancy maps (:mod:`maps`; ``--skip-maps`` leaves them out), ROS round trip, the
-targets of issue 15 for a moving robot (:mod:`missions`; ``--skip-missions`` leaves them out).
+Order: speed, local minima, shortening, optimality, the targets of issue 8, the escapes side
+by side with what the score G decides and the targets of issue 14 (:mod:`escapes`), the
+timeout sweep (:mod:`timeouts`), the targets of issue 10 on occupancy maps (:mod:`maps`;
+``--skip-maps`` leaves them out), ROS round trip, the targets of issue 15 for a moving robot
+(:mod:`missions`; ``--skip-missions`` leaves them out).
 The scene set is built once (seeded; 200 solvable random scenes per random group and as many
 unbounded twins, 20 with ``--quick``; 80 U traps; the unsolvable scenes). The improved and
 classic plans are made once, each timed as the minimum of ``--repeats`` runs (3), and shared
@@ -31,6 +33,7 @@ from common import out_dir
 from common import pct
 from common import random_count
 from common import table
+import escapes
 import local_minima
 import maps
 import metrics
@@ -39,6 +42,7 @@ import scene_set
 import shortening
 import speed
 import targets
+import timeouts
 
 
 def _section(title: str) -> None:
@@ -81,6 +85,20 @@ def summary_text(results: Dict[str, Dict[str, Any]], n_random: int, quick: bool,
             lines.append('  improved failed on: ' + ', '.join(
                 f'{n} ({s})' for n, s, _ in tg['failures'][:8])
                 + (' ...' if len(tg['failures']) > 8 else ''))
+    es = results.get('escapes', {})
+    if es and 'error' not in es:
+        lines += ['', 'The escapes on the same circle scenes (issue 14; default shortening):',
+                  table(es['escapes']['headers'], es['escapes']['rows']),
+                  'What the score G decides (every plan again with G changed):',
+                  table(es['score']['headers'], es['score']['rows']),
+                  'Targets of issue 14 (default settings):',
+                  table(['figure', 'value', 'target', 'verdict'], es['targets']['rows'])]
+    to = results.get('timeouts', {})
+    if to and 'error' not in to:
+        lines += ['', f'timeout holds: {to["within"]} of {to["plans"]} plans within timeout + '
+                  f'max(2 ms, 5 %) (budgets 1 ms to 1 s; target 100 %):',
+                  table(['plans on', 'plans', 'within', 'worst overrun, ms', 'statuses'],
+                        to['rows'])]
     if map_results:
         lines.append('')
         if 'error' in map_results:
@@ -229,6 +247,19 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     rows = results['shortening'].get('rows')
     results['targets'] = _guard('targets', lambda: dict(targets.run(
         scenes, out=folder, timing=timing, rows=rows), repeats=args.repeats), failed)
+
+    _section('e2. the escapes side by side, the score G, the targets of issue 14')
+    results['escapes'] = _guard('escapes', lambda: escapes.run(
+        scenes, out=folder, repeats=args.repeats), failed)
+
+    _section('e3. timeout holds (issue 14)')
+
+    def timeout_part() -> Dict[str, Any]:
+        done = timeouts.run(quick=args.quick, seed=args.seed, n_random=n_random)
+        timeouts.print_report(done)
+        return done
+
+    results['timeouts'] = _guard('timeouts', timeout_part, failed)
 
     map_results: Dict[str, Any] = {}
     if not args.skip_maps:

@@ -285,6 +285,8 @@ def plan(start: ArrayLike, goal: ArrayLike, obstacles: ArrayLike = (),
         optimized = shorten_path(raw, field, config.safety_margin, config.shortening,
                                  deadline=deadline, bounds=config.bounds,
                                  spans=[(e.start_index, e.end_index) for e in escapes])
+        if time.perf_counter() > deadline:       # the last look at the clock
+            raise DeadlineExceeded()
     except DeadlineExceeded:
         return _failure(PlanStatus.TIMEOUT,
                         f'planning exceeded timeout = {config.timeout:g} s while shortening '

@@ -337,8 +337,8 @@ def shorten_path(path: FloatArray, obstacles: Obstacles, safety_margin: float,
     out[0], out[-1] = path[0], path[-1]
     # The contract's own test has the last word.
     inside = bounds is None or bool(in_bounds(out, bounds).all())
-    if (inside and path_length(out) <= path_length(seed)
+    good = (inside and path_length(out) <= path_length(seed)
             and bool((field.global_clearance(out[1:-1]) >= safety_margin).all())
-            and discs.verify(out)):
-        return out
-    return seed
+            and discs.verify(out))
+    _check(deadline)
+    return out if good else seed

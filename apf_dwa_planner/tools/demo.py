@@ -7,8 +7,10 @@
    ``planner`` script beside ``sys.executable``, with ``--ros-args --params-file
    config/planner.yaml``) on a private random ``ROS_DOMAIN_ID`` (unless ``ROS_DOMAIN_ID`` is
    already set, so that RViz can watch), its log going to ``<out>/planner.log``.
-2. Runs a client node in this process which, for every scene and for ``method`` classic
-   and improved: sets the node's parameters (``method``, ``start``, ``world_bounds``,
+2. Runs a client node in this process which, for every scene and for three runs, classic
+   APF, the improved method with the node's escape (``auto`` by default) and the improved
+   method with ``escape: paper`` (the paper's own Section III.B; circle scenes only): sets
+   the node's parameters (``method``, ``escape``, ``start``, ``world_bounds``,
    ``static_obstacles`` = [] ) with one atomic SetParameters call, publishes the obstacles
    as a ``visualization_msgs/MarkerArray`` on ``obstacles`` (DELETEALL, then one CYLINDER
    per circle; reliable, transient local), publishes the goal on ``goal_pose`` with a
@@ -18,8 +20,10 @@
    to get what ROS does not carry (the escape points) and to check that ROS and the core
    agree (status, lengths, iterations, escapes, raw path); a disagreement is flagged in the
    table and on the picture.
-4. Prints the table, writes ``<out>/<scene>.png`` (like the paper's Figs. 10-13) and
-   ``<out>/summary.png`` (like Fig. 14), stops the node with SIGINT and waits for it.
+4. Prints the table, writes ``<out>/<scene>.png`` (like the paper's Figs. 10-13: the three
+   runs side by side, and the default shortening beside the paper's pass, computed in this
+   process) and ``<out>/summary.png`` (like Fig. 14), stops the node with SIGINT and waits
+   for it.
 
 Two map scenes follow the circle scenes (:mod:`~apf_dwa_planner.tools.demo_maps`: the
 example office read from its map_server files, and a room whose door faces away from the
@@ -65,7 +69,10 @@ from apf_dwa_planner.tools.demo_maps import MAP_SCENES
 from apf_dwa_planner.tools.demo_maps import MapRule
 from apf_dwa_planner.tools.demo_report import DEMO_METHODS
 from apf_dwa_planner.tools.demo_report import format_table
+from apf_dwa_planner.tools.demo_report import MAP_METHODS
+from apf_dwa_planner.tools.demo_report import method_settings
 from apf_dwa_planner.tools.demo_report import MethodOutcome
+from apf_dwa_planner.tools.demo_report import paper_pass
 from apf_dwa_planner.tools.demo_report import PipelineError
 from apf_dwa_planner.tools.demo_report import say
 from apf_dwa_planner.tools.demo_report import SceneReport
@@ -200,13 +207,15 @@ def run_scenes_core(scenes: Sequence[Scene], base: PlannerConfig,
             grid = demo.prepared(rule)
             report.grid = demo.layer(rule)
             report.map_line = demo.summary(rule)
-        for method in DEMO_METHODS:
+        for run in MAP_METHODS if demo is not None else DEMO_METHODS:
+            method, run_config = method_settings(run, config)
             result = plan(start=scene.start, goal=scene.goal, obstacles=scene.obstacles,
-                          config=config, method=method, grid=grid)
-            report.core[method] = result
-            report.outcomes[method] = MethodOutcome.from_result(result)
-            say(f'{scene.name}: {method} -> {result.status} '
+                          config=run_config, method=method, grid=grid)
+            report.core[run] = result
+            report.outcomes[run] = MethodOutcome.from_result(result)
+            say(f'{scene.name}: {run} -> {result.status} '
                 f'({result.planning_time * 1e3:.2f} ms, core)')
+        report.paper_pass = paper_pass(scene, config, grid)
         reports.append(report)
     return reports
 
@@ -281,8 +290,8 @@ def _run(args: argparse.Namespace) -> int:
     if not scenes and not maps:                       # only the exploration
         return _explore(args, out_dir, params_file, started)
     source: Source = 'core' if args.no_ros else 'ROS'
-    say(f'{len(scenes) + len(maps)} scene(s), methods {" and ".join(DEMO_METHODS)}, numbers from '
-        f'{source}, pictures into {out_dir}')
+    say(f'{len(scenes) + len(maps)} scene(s), runs {", ".join(DEMO_METHODS)} (the maps '
+        f'without paper_escape), numbers from {source}, pictures into {out_dir}')
     try:
         if args.no_ros:
             try:

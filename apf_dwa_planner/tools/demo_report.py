@@ -8,26 +8,57 @@ compares, tabulates and draws them (the drawing itself is :mod:`apf_dwa_planner.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 import math
 from pathlib import Path
 from typing import Dict, List, Literal, Optional, Sequence, Tuple
 
+from apf_dwa_planner.core import plan
 from apf_dwa_planner.core import PlannerConfig
 from apf_dwa_planner.core import PlanResult
 from apf_dwa_planner.core.geometry import FloatArray
+from apf_dwa_planner.core.grid import PreparedMap
 from apf_dwa_planner.tools.map_layer import MapLayer
 from apf_dwa_planner.tools.plotting import plot_scene
-from apf_dwa_planner.tools.plotting import plot_summary
-from apf_dwa_planner.tools.plotting import SummaryRow
 from apf_dwa_planner.tools.scenes import Scene
+from apf_dwa_planner.tools.summary_chart import plot_summary
+from apf_dwa_planner.tools.summary_chart import SummaryRow
 import numpy as np
 
-DemoMethod = Literal['classic', 'improved']
-"""A method the demo runs."""
+DemoMethod = Literal['classic', 'improved', 'paper_escape']
+"""A run of the demo: classic APF, the improved method with the node's escape (the default
+``auto``), or the improved method with ``escape: paper`` (the paper's Section III.B)."""
 
-DEMO_METHODS: Tuple[DemoMethod, DemoMethod] = ('classic', 'improved')
-"""Methods run for every scene, in this order."""
+DEMO_METHODS: Tuple[DemoMethod, ...] = ('classic', 'improved', 'paper_escape')
+"""Runs of every circle scene, in this order (the map scenes skip ``paper_escape``)."""
+
+MAP_METHODS: Tuple[DemoMethod, ...] = ('classic', 'improved')
+"""Runs of every map scene."""
+
+
+def method_settings(run: DemoMethod, config: PlannerConfig) -> Tuple[str, PlannerConfig]:
+    """
+    Return the ``method`` and the configuration of one run of the demo.
+
+    Parameters
+    ----------
+    run : str
+        One of :data:`DEMO_METHODS`.
+    config : PlannerConfig
+        The node's configuration for the scene.
+
+    Returns
+    -------
+    (str, PlannerConfig)
+        ``'classic'`` or ``'improved'``, and ``config`` with ``escape: paper`` for
+        ``paper_escape``.
+
+    """
+    if run == 'paper_escape':
+        return 'improved', dataclasses.replace(config, escape='paper')
+    return run, config
+
 
 Source = Literal['ROS', 'core']
 """Where the numbers of a demo run come from."""
@@ -136,6 +167,9 @@ class SceneReport:
         The occupancy map of a map scene (drawn under the paths), None for circles only.
     map_line : str
         One line on the map of a map scene (printed under the table), empty otherwise.
+    paper_pass : PlanResult or None
+        The improved plan shortened with the paper's greedy pass (in-process, for the
+        picture), None where the node's shortening is that pass already.
 
     """
 
@@ -147,6 +181,20 @@ class SceneReport:
     picture: Optional[Path] = None
     grid: Optional[MapLayer] = None
     map_line: str = ''
+    paper_pass: Optional[PlanResult] = None
+
+
+def paper_pass(scene: Scene, config: PlannerConfig, grid: Optional[PreparedMap] = None
+               ) -> Optional[PlanResult]:
+    """
+    Return the improved plan shortened with the paper's pass, for the picture.
+
+    ``None`` when ``config`` shortens with that pass already (the picture shows it then).
+    """
+    if config.shortening == 'paper':
+        return None
+    return plan(start=scene.start, goal=scene.goal, obstacles=scene.obstacles,
+                config=dataclasses.replace(config, shortening='paper'), grid=grid)
 
 
 def compare(ros: MethodOutcome, core: PlanResult) -> List[str]:
@@ -237,7 +285,7 @@ def format_table(reports: Sequence[SceneReport], source: Source) -> str:
     """
     header: Tuple[str, ...] = (
         'scene', 'classic APF', 'improved', 'escapes', 'raw [m]', 'shortened [m]',
-        'short/raw', 'classic ms', 'improved ms')
+        'short/raw', 'classic ms', 'improved ms', 'escape: paper', 'paper raw [m]')
     if source == 'ROS':
         header += ('ROS = core',)
     rows = []
@@ -252,6 +300,9 @@ def format_table(reports: Sequence[SceneReport], source: Source) -> str:
             _cell(improved.raw_length if improved.success else nan),
             _cell(improved.optimized_length if improved.success else nan),
             _cell(ratio, 1, ' %'), _cell(classic.planning_ms), _cell(improved.planning_ms))
+        paper = report.outcomes.get('paper_escape')
+        row += (('-', '-') if paper is None else
+                (paper.status, _cell(paper.raw_length if paper.success else nan)))
         if source == 'ROS':
             row += ('yes' if not report.mismatches else 'MISMATCH',)
         rows.append(row)
@@ -260,7 +311,9 @@ def format_table(reports: Sequence[SceneReport], source: Source) -> str:
              '  '.join('-' * w for w in widths)]
     lines += ['  '.join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in rows]
     lines.append(f'numbers from {source}; planning ms includes shortening; lengths of the '
-                 'improved method; "-" where a plan failed.')
+                 'improved method with the default escape and shortening; "escape: paper" is '
+                 "the improved method with the paper's own escape (Section III.B); \"-\" where "
+                 'a plan failed or was not run.')
     for report in reports:
         if report.map_line:
             lines.append(f'map scene {report.map_line}')
@@ -302,7 +355,9 @@ def write_pictures(reports: Sequence[SceneReport], out_dir: Path, source: Source
         report.picture = plot_scene(
             report.scene, report.core['classic'], report.core['improved'],
             out_dir / f'{report.scene.name}.png',
-            safety_margin=report.config.safety_margin, note=note, grid=report.grid)
+            safety_margin=report.config.safety_margin, note=note, grid=report.grid,
+            paper_escape=report.core.get('paper_escape'), paper_pass=report.paper_pass,
+            shortening=report.config.shortening)
         say(f'picture {report.picture}')
         classic = report.outcomes['classic']
         improved = report.outcomes['improved']

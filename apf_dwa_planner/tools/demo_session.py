@@ -33,7 +33,10 @@ from apf_dwa_planner.tools.demo_maps import MapRule
 from apf_dwa_planner.tools.demo_report import agreement
 from apf_dwa_planner.tools.demo_report import compare
 from apf_dwa_planner.tools.demo_report import DEMO_METHODS
+from apf_dwa_planner.tools.demo_report import MAP_METHODS
+from apf_dwa_planner.tools.demo_report import method_settings
 from apf_dwa_planner.tools.demo_report import MethodOutcome
+from apf_dwa_planner.tools.demo_report import paper_pass
 from apf_dwa_planner.tools.demo_report import PipelineError
 from apf_dwa_planner.tools.demo_report import say
 from apf_dwa_planner.tools.demo_report import SceneReport
@@ -442,23 +445,26 @@ def run_scenes_ros(scenes: Sequence[Scene], out_dir: Path, params_file: Optional
                 grid = demo.prepared(rule)
                 report.grid = demo.layer(rule)
                 report.map_line = demo.summary(rule) + '; sent as a nav_msgs/OccupancyGrid on map'
-            for method in DEMO_METHODS:
-                session.set_parameters({'method': method})
+            for run in MAP_METHODS if demo is not None else DEMO_METHODS:
+                method, run_config = method_settings(run, config)
+                session.set_parameters({'method': method, 'escape': run_config.escape})
                 core = plan(start=scene.start, goal=scene.goal, obstacles=scene.obstacles,
-                            config=config, method=method, grid=grid)
+                            config=run_config, method=method, grid=grid)
                 outcome = session.plan_goal(scene, map_stamp)
                 problems = compare(outcome, core)
                 if problems:
                     # The node may have planned before it took the new markers: ask once more.
-                    say(f'{scene.name}: {method}: ROS and the core differ '
+                    say(f'{scene.name}: {run}: ROS and the core differ '
                         f'({"; ".join(problems)}); sending the goal again')
                     outcome = session.plan_goal(scene, map_stamp)
                     problems = compare(outcome, core)
-                report.outcomes[method] = outcome
-                report.core[method] = core
-                report.mismatches += [f'{method}: {p}' for p in problems]
-                say(f'{scene.name}: {method} -> {outcome.status} '
-                    f'({outcome.planning_ms:.2f} ms){agreement(report, method)}')
+                report.outcomes[run] = outcome
+                report.core[run] = core
+                report.mismatches += [f'{run}: {p}' for p in problems]
+                say(f'{scene.name}: {run} -> {outcome.status} '
+                    f'({outcome.planning_ms:.2f} ms){agreement(report, run)}')
+            session.set_parameters({'escape': config.escape})
+            report.paper_pass = paper_pass(scene, config, grid)
             reports.append(report)
     except PipelineError as error:
         code = session.stop()

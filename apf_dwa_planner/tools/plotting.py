@@ -15,11 +15,10 @@ pyplot's global state or needs a display.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 import math
 from pathlib import Path
 import textwrap
-from typing import Callable, Optional, Sequence, Tuple, TYPE_CHECKING, Union
+from typing import Optional, Sequence, Tuple, TYPE_CHECKING, Union
 
 from apf_dwa_planner.core import PlanResult
 from apf_dwa_planner.core.geometry import FloatArray
@@ -46,78 +45,17 @@ ESCAPE_COLOUR = '#ff8c00'
 """Escape points (orange)."""
 OBSTACLE_COLOUR = '#3b3b3b'
 """Obstacle fill."""
-ESCAPE_ROUTES = {'boundary': 'boundary following', 'navigation': 'navigation function'}
+PAPER_ESCAPE_COLOUR = '#8e44ad'
+"""Raw path of the improved method with the paper's own escape (``escape: paper``, purple)."""
+ESCAPE_ROUTES = {'boundary': 'boundary following', 'navigation': 'navigation function',
+                 'paper': "the paper's best-G steps"}
 """Legend words for the routes an escape takes (``Escape.route``)."""
 
 PathLike = Union[str, Path]
 
 
-@dataclass(frozen=True)
-class SummaryRow:
-    """
-    Numbers of one scene for :func:`plot_summary` (NaN where a number does not exist).
-
-    Attributes
-    ----------
-    scene : str
-        Scene name (bar label).
-    classic_status : str
-        Outcome of the classic APF method, e.g. ``'SUCCESS'`` or ``'NO_VALID_PATH'``.
-    classic_time_ms : float
-        Planning time of the classic method in ms.
-    classic_length : float
-        Length of the classic path in m (NaN unless it succeeded).
-    improved_status : str
-        Outcome of the improved method.
-    improved_time_ms : float
-        Planning time of the improved method including shortening, in ms.
-    raw_length : float
-        Length of the improved raw path in m (NaN unless it succeeded).
-    shortened_length : float
-        Length of the shortened path in m (NaN unless it succeeded).
-
-    """
-
-    scene: str
-    classic_status: str
-    classic_time_ms: float
-    classic_length: float
-    improved_status: str
-    improved_time_ms: float
-    raw_length: float
-    shortened_length: float
-
-    @classmethod
-    def from_results(cls, scene: str, classic: PlanResult,
-                     improved: PlanResult) -> 'SummaryRow':
-        """
-        Build a row from two core results.
-
-        Parameters
-        ----------
-        scene : str
-            Scene name.
-        classic, improved : PlanResult
-            Results of ``method='classic'`` and ``method='improved'``.
-
-        Returns
-        -------
-        SummaryRow
-            Lengths are NaN for a method that did not succeed.
-
-        """
-        nan = float('nan')
-        return cls(
-            scene=scene, classic_status=str(classic.status),
-            classic_time_ms=classic.planning_time * 1e3,
-            classic_length=classic.raw_length if classic.success else nan,
-            improved_status=str(improved.status),
-            improved_time_ms=improved.planning_time * 1e3,
-            raw_length=improved.raw_length if improved.success else nan,
-            shortened_length=improved.optimized_length if improved.success else nan)
-
-
-def _new_figure(size: Tuple[float, float]) -> 'Figure':
+def new_figure(size: Tuple[float, float]) -> 'Figure':
+    """Return a figure of ``size`` inches with an Agg canvas (no pyplot, no display)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     figure = Figure(figsize=size, dpi=110)
@@ -125,7 +63,8 @@ def _new_figure(size: Tuple[float, float]) -> 'Figure':
     return figure
 
 
-def _save(figure: 'Figure', path: PathLike) -> Path:
+def save_figure(figure: 'Figure', path: PathLike) -> Path:
+    """Write ``figure`` as a PNG to ``path`` (folders created); return the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(path, format='png')
@@ -141,8 +80,8 @@ def _fmt(value: float, unit: str = ' m') -> str:
 
 
 def _draw_result(axes: 'Axes', result: Optional[PlanResult], label: str, colour: str,
-                 width: float, alpha: float, zorder: float) -> None:
-    """Draw one raw path; a failure as its partial path with an ``x`` at the end."""
+                 width: float, alpha: float, zorder: float, dashed: bool = False) -> None:
+    """Draw one raw path; a failure as its partial path with an ``x`` where it stopped."""
     if result is None:
         return
     path = _as_path(result.raw_path)
@@ -150,15 +89,16 @@ def _draw_result(axes: 'Axes', result: Optional[PlanResult], label: str, colour:
         text = f'{label}: {_fmt(result.raw_length)}'
     else:
         text = f'{label}: {result.status}'
+    style = (0, (4.0, 2.5)) if dashed else '-'
     if len(path) == 0:
         # Nothing explored (e.g. START_OCCUPIED): keep the status visible in the legend.
-        axes.plot([], [], color=colour, lw=width, label=text)
+        axes.plot([], [], color=colour, lw=width, ls=style, label=text)
         return
     axes.plot(path[:, 0], path[:, 1], color=colour, lw=width, alpha=alpha, zorder=zorder,
-              solid_capstyle='round', label=text)
+              ls=style, solid_capstyle='round', label=text)
     if not result.success:
         axes.plot(path[-1, 0], path[-1, 1], marker='x', color=colour, ms=9, mew=2.4,
-                  zorder=5.5, linestyle='none')
+                  zorder=5.5, linestyle='none', label=f'where {label} stopped')
 
 
 def _draw_escapes(axes: 'Axes', result: PlanResult) -> None:
@@ -191,8 +131,9 @@ def _draw_escapes(axes: 'Axes', result: PlanResult) -> None:
                   label='hit points (boundary met)')
     points = np.array([e.point for e in result.escapes], dtype=np.float64).reshape(-1, 2)
     escaped = sum(1 for e in result.escapes if e.escaped)
+    # Above the start marker: a local minimum at the start must stay visible.
     axes.plot(points[:, 0], points[:, 1], linestyle='none', marker='^', ms=12,
-              mfc=ESCAPE_COLOUR, mec='black', mew=0.8, zorder=5,
+              mfc=ESCAPE_COLOUR, mec='black', mew=0.8, zorder=6.5,
               label=f'local minima: {len(points)}, escaped: {escaped}')
 
 
@@ -225,7 +166,8 @@ def plot_scene(scene: Scene, classic_result: Optional[PlanResult],
                improved_result: Optional[PlanResult], path: PathLike, *,
                safety_margin: float = 0.2, title: Optional[str] = None,
                subtitle: Optional[str] = None, note: Optional[str] = None,
-               grid: Optional[GridLike] = None) -> Path:
+               grid: Optional[GridLike] = None, paper_escape: Optional[PlanResult] = None,
+               paper_pass: Optional[PlanResult] = None, shortening: str = 'taut') -> Path:
     """
     Draw one scene with the classic and improved plans, like the paper's Figs. 10-13.
 
@@ -253,6 +195,14 @@ def plot_scene(scene: Scene, classic_result: Optional[PlanResult],
         The occupancy map the scene was planned on, drawn under the paths (see
         :func:`~apf_dwa_planner.tools.map_layer.as_layer`); without world bounds the axes
         span the whole map.
+    paper_escape : PlanResult, optional
+        The improved method with ``escape: paper`` (Section III.B as written), its raw path
+        drawn in purple beside the default escape's.
+    paper_pass : PlanResult, optional
+        The improved plan shortened with the paper's greedy pass, drawn dotted red beside
+        the shortening of ``improved_result``.
+    shortening : str
+        The shortening of ``improved_result``, for the legend.
 
     Returns
     -------
@@ -262,20 +212,26 @@ def plot_scene(scene: Scene, classic_result: Optional[PlanResult],
     """
     figure = scene_figure(scene, classic_result, improved_result,
                           safety_margin=safety_margin, title=title, subtitle=subtitle,
-                          note=note, grid=grid)
-    return _save(figure, path)
+                          note=note, grid=grid, paper_escape=paper_escape,
+                          paper_pass=paper_pass, shortening=shortening)
+    return save_figure(figure, path)
 
 
 def scene_figure(scene: Scene, classic_result: Optional[PlanResult],
                  improved_result: Optional[PlanResult], *, safety_margin: float = 0.2,
                  title: Optional[str] = None, subtitle: Optional[str] = None,
-                 note: Optional[str] = None, grid: Optional[GridLike] = None) -> 'Figure':
+                 note: Optional[str] = None, grid: Optional[GridLike] = None,
+                 paper_escape: Optional[PlanResult] = None,
+                 paper_pass: Optional[PlanResult] = None,
+                 shortening: str = 'taut') -> 'Figure':
     """
     Build the figure of :func:`plot_scene` without writing a file.
 
     Parameters
     ----------
     scene, classic_result, improved_result, safety_margin, title, subtitle, note, grid
+        As for :func:`plot_scene`.
+    paper_escape, paper_pass, shortening
         As for :func:`plot_scene`.
 
     Returns
@@ -288,20 +244,20 @@ def scene_figure(scene: Scene, classic_result: Optional[PlanResult],
 
     bounds = tuple(scene.world_bounds)
     layer = None if grid is None else as_layer(grid)
-    xmin, ymin, xmax, ymax = _limits(scene, (classic_result, improved_result), bounds, layer)
+    xmin, ymin, xmax, ymax = _limits(scene, (classic_result, improved_result, paper_escape),
+                                     bounds, layer)
     # Lay the figure out in inches so that any world aspect ratio fits without gaps.
-    width, left, header = 6.4, 0.75, 1.2
-    footer = 1.45 if note else 1.2
+    # The header and the footer grow with the numbers' lines and the legend's rows, so
+    # nothing is cut off; the axes are placed once everything is drawn.
+    width, left = 7.0, 0.75
     axes_w = width - left - 0.3
     axes_h = axes_w * (ymax - ymin) / (xmax - xmin)
     if axes_h > 6.0:
         axes_h = 6.0
         axes_w = axes_h * (xmax - xmin) / (ymax - ymin)
     axes_h = max(axes_h, 1.2)
-    height = header + axes_h + footer
-    figure = _new_figure((width, height))
-    axes = figure.add_axes((left / width + (width - left - 0.3 - axes_w) / (2 * width),
-                            footer / height, axes_w / width, axes_h / height))
+    figure = new_figure((width, axes_h + 3.0))
+    axes = figure.add_axes((0.1, 0.1, 0.8, 0.8))
 
     if layer is not None:
         draw_map_layer(axes, layer)
@@ -316,14 +272,23 @@ def scene_figure(scene: Scene, classic_result: Optional[PlanResult],
         axes.plot([xmin, xmax, xmax, xmin, xmin], [ymin, ymin, ymax, ymax, ymin],
                   color='black', lw=1.2, zorder=1)
 
-    _draw_result(axes, classic_result, 'classic APF', CLASSIC_COLOUR, 4.0, 0.55, 2.0)
-    _draw_result(axes, improved_result, 'improved APF (raw)', IMPROVED_COLOUR, 1.6, 1.0, 3.0)
+    # Classic APF dashed over the improved raw path: where they coincide both show.
+    _draw_result(axes, improved_result, 'improved APF (raw)', IMPROVED_COLOUR, 2.4, 1.0, 3.0)
+    _draw_result(axes, classic_result, 'classic APF', CLASSIC_COLOUR, 1.6, 0.95, 3.2,
+                 dashed=True)
+    _draw_result(axes, paper_escape, 'improved, escape: paper (raw)', PAPER_ESCAPE_COLOUR,
+                 1.4, 0.9, 3.1)
     if improved_result is not None and improved_result.success:
         short = _as_path(improved_result.optimized_path)
         if len(short):
             axes.plot(short[:, 0], short[:, 1], color=SHORTENED_COLOUR, lw=1.9, marker='o',
-                      ms=3.5, zorder=4,
-                      label=f'shortened: {_fmt(improved_result.optimized_length)}')
+                      ms=3.5, zorder=4, label=f'shortened, {shortening}: '
+                      f'{_fmt(improved_result.optimized_length)}')
+    if paper_pass is not None and paper_pass.success:
+        short = _as_path(paper_pass.optimized_path)
+        axes.plot(short[:, 0], short[:, 1], color=SHORTENED_COLOUR, lw=1.1, ls=':',
+                  zorder=3.9, label=f"shortened, paper's pass: "
+                  f'{_fmt(paper_pass.optimized_length)}')
     if improved_result is not None and improved_result.escapes:
         _draw_escapes(axes, improved_result)
 
@@ -341,8 +306,16 @@ def scene_figure(scene: Scene, classic_result: Optional[PlanResult],
     axes.set_ylabel('y [m]')
     axes.grid(True, color='#dddddd', lw=0.6, zorder=0)
     axes.set_axisbelow(True)
+    numbers = textwrap.wrap(_scene_numbers(classic_result, improved_result, paper_escape), 100)
+    entries = len(axes.get_legend_handles_labels()[1])
+    header = 1.0 + 0.17 * len(numbers)
+    footer = 0.55 + 0.17 * math.ceil(entries / 2) + (0.3 if note else 0.0)
+    height = header + axes_h + footer
+    figure.set_size_inches(width, height)
+    axes.set_position((left / width + (width - left - 0.3 - axes_w) / (2 * width),
+                       footer / height, axes_w / width, axes_h / height))
     figure.legend(loc='upper center', bbox_to_anchor=(0.5, (footer - 0.42) / height),
-                  ncol=3, fontsize=7.5, frameon=False, handlelength=2.2, columnspacing=1.2)
+                  ncol=2, fontsize=7.5, frameon=False, handlelength=2.2, columnspacing=2.0)
 
     def from_top(inches: float) -> float:
         return 1.0 - inches / height
@@ -354,15 +327,15 @@ def scene_figure(scene: Scene, classic_result: Optional[PlanResult],
     if about:
         figure.text(0.5, from_top(0.45), textwrap.fill(about, 112), ha='center', va='top',
                     fontsize=7.5, style='italic', color='#333333')
-    figure.text(0.5, from_top(header - 0.2), _scene_numbers(classic_result, improved_result),
-                ha='center', va='center', fontsize=8.5)
+    figure.text(0.5, from_top(0.8), '\n'.join(numbers), ha='center', va='top', fontsize=8.5)
     if note:
         figure.text(0.5, 0.04 / height, textwrap.fill(note, 125), ha='center', va='bottom',
                     fontsize=6.5, color='#555555')
     return figure
 
 
-def _scene_numbers(classic: Optional[PlanResult], improved: Optional[PlanResult]) -> str:
+def _scene_numbers(classic: Optional[PlanResult], improved: Optional[PlanResult],
+                   paper_escape: Optional[PlanResult] = None) -> str:
     parts = []
     if classic is not None:
         if classic.success:
@@ -377,140 +350,7 @@ def _scene_numbers(classic: Optional[PlanResult], improved: Optional[PlanResult]
                          f'{improved.num_escapes} escape(s)')
         else:
             parts.append(f'improved: {improved.status}')
+    if paper_escape is not None:
+        parts.append(f'escape paper: raw {paper_escape.raw_length:.2f} m'
+                     if paper_escape.success else f'escape paper: {paper_escape.status}')
     return '   |   '.join(parts)
-
-
-def _short(value: float) -> str:
-    """Format a bar label with two significant digits and no exponent."""
-    return f'{value:.0f}' if value >= 10.0 else f'{value:.2g}'
-
-
-def plot_summary(rows: Sequence[SummaryRow], path: PathLike, *,
-                 title: str = 'Computation time and path length of the methods',
-                 note: Optional[str] = None) -> Path:
-    """
-    Draw a two-panel bar chart like the paper's Fig. 14.
-
-    Panel (a) is the planning time in ms of classic APF and of the improved method
-    (shortening included) per scene; panel (b) the path length in m of classic APF (when it
-    succeeded), of the improved raw path and of the shortened path. A method that failed
-    gets no length bar but a ``failed`` mark, and a hatched time bar (the time until it
-    stopped). The time axis is logarithmic when the times span more than a factor 30.
-
-    Parameters
-    ----------
-    rows : sequence of SummaryRow
-        One row per scene, in display order.
-    path : str or Path
-        PNG file to write; parent folders are created.
-    title : str
-        Figure title.
-    note : str, optional
-        Small footnote under the panels.
-
-    Returns
-    -------
-    Path
-        The file written.
-
-    """
-    return _save(summary_figure(rows, title=title, note=note), path)
-
-
-def summary_figure(rows: Sequence[SummaryRow], *,
-                   title: str = 'Computation time and path length of the methods',
-                   note: Optional[str] = None) -> 'Figure':
-    """
-    Build the figure of :func:`plot_summary` without writing a file.
-
-    Parameters
-    ----------
-    rows, title, note
-        As for :func:`plot_summary`.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-        The figure, with an Agg canvas.
-
-    """
-    rows = list(rows)
-    width = max(7.0, 0.95 * len(rows) + 2.0)
-    figure = _new_figure((width, 8.6))
-    time_axes = figure.add_axes((0.9 / width, 0.60, 1.0 - 1.2 / width, 0.32))
-    length_axes = figure.add_axes((0.9 / width, 0.16, 1.0 - 1.2 / width, 0.32))
-    index = np.arange(len(rows), dtype=np.float64)
-    names = [row.scene for row in rows]
-
-    def bars(axes: 'Axes', offset: float, bar_width: float, values: Sequence[float],
-             failed: Sequence[bool], colour: str, label: str, floor: float,
-             fmt: Callable[[float], str] = _short) -> None:
-        heights = [v if math.isfinite(v) else 0.0 for v in values]
-        drawn = axes.bar(index + offset, heights, bar_width, color=colour, label=label,
-                         edgecolor='black', lw=0.5, zorder=2)
-        for patch, value, fail in zip(drawn, values, failed):
-            centre = patch.get_x() + patch.get_width() / 2
-            if fail:
-                patch.set_hatch('////')
-                patch.set_facecolor('white')
-                patch.set_edgecolor(colour)
-            if math.isfinite(value) and value > 0.0:
-                axes.text(centre, value, fmt(value), ha='center',
-                          va='bottom', fontsize=6.5, color='#222222', zorder=3)
-            else:
-                axes.text(centre, floor, 'failed', rotation=90, ha='center', va='bottom',
-                          fontsize=7, color=colour, zorder=3)
-
-    classic_failed = [row.classic_status != 'SUCCESS' for row in rows]
-    improved_failed = [row.improved_status != 'SUCCESS' for row in rows]
-    times = [v for row in rows for v in (row.classic_time_ms, row.improved_time_ms)
-             if math.isfinite(v) and v > 0.0]
-    log_time = bool(times) and max(times) / min(times) > 30.0
-    floor = min(times) / 3.0 if log_time else 0.0
-    bars(time_axes, -0.19, 0.38, [row.classic_time_ms for row in rows], classic_failed,
-         CLASSIC_COLOUR, 'classic APF', floor)
-    bars(time_axes, 0.19, 0.38, [row.improved_time_ms for row in rows], improved_failed,
-         SHORTENED_COLOUR, 'improved APF + shortening', floor)
-    time_axes.set_ylabel('planning time [ms]' + (' (log scale)' if log_time else ''))
-    time_axes.set_title('(a) computation time; hatched: the method failed (time until it '
-                        'stopped)', fontsize=10)
-
-    bars(length_axes, -0.27, 0.27, [row.classic_length for row in rows], classic_failed,
-         CLASSIC_COLOUR, 'classic APF', 0.0, '{:.1f}'.format)
-    bars(length_axes, 0.0, 0.27, [row.raw_length for row in rows], improved_failed,
-         IMPROVED_COLOUR, 'improved APF, raw', 0.0, '{:.1f}'.format)
-    bars(length_axes, 0.27, 0.27, [row.shortened_length for row in rows], improved_failed,
-         SHORTENED_COLOUR, 'improved APF, shortened', 0.0, '{:.1f}'.format)
-    ratios = []
-    for row in rows:
-        if math.isfinite(row.raw_length) and math.isfinite(row.shortened_length) \
-                and row.raw_length > 0.0:
-            ratios.append(f'{100.0 * row.shortened_length / row.raw_length:.1f} %')
-        else:
-            ratios.append('-')
-    length_axes.set_ylabel('path length [m]')
-    length_axes.set_title('(b) path length; shortened / raw under the scene name',
-                          fontsize=10)
-
-    for axes in (time_axes, length_axes):
-        axes.set_xticks(index)
-        axes.set_xlim(-0.6, len(rows) - 0.4)
-        axes.grid(True, axis='y', color='#dddddd', lw=0.6, zorder=0)
-        axes.set_axisbelow(True)
-        axes.legend(fontsize=7.5, loc='upper left', frameon=False, ncol=3)
-    time_axes.set_xticklabels(names, rotation=25, ha='right', fontsize=8)
-    length_axes.set_xticklabels([f'{n}\n{r}' for n, r in zip(names, ratios)], rotation=25,
-                                ha='right', fontsize=8)
-    if log_time:
-        time_axes.set_yscale('log')
-        time_axes.set_ylim(floor, max(times) * 6.0)
-    else:
-        time_axes.set_ylim(0.0, (max(times) if times else 1.0) * 1.3)
-    lengths = [v for row in rows
-               for v in (row.classic_length, row.raw_length, row.shortened_length)
-               if math.isfinite(v)]
-    length_axes.set_ylim(0.0, (max(lengths) if lengths else 1.0) * 1.3)
-    figure.suptitle(title, fontsize=12, fontweight='bold', y=0.985)
-    if note:
-        figure.text(0.5, 0.01, note, ha='center', va='bottom', fontsize=7, color='#555555')
-    return figure

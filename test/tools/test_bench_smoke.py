@@ -32,7 +32,7 @@ def bench(monkeypatch):
     yield load
     for name in ('run_all', 'speed', 'local_minima', 'shortening', 'optimality', 'targets',
                  'metrics', 'compare', 'compare_worker', 'ros_roundtrip', 'scene_set',
-                 'common', 'unsolvable'):
+                 'common', 'unsolvable', 'escapes', 'timeouts'):
         sys.modules.pop(name, None)
 
 
@@ -319,8 +319,11 @@ def test_run_all_writes_the_summary(bench, tmp_path, capsys):
     out = capsys.readouterr().out
     assert 'SUMMARY' in out and 'Optimality' in out and 'improved / classic' in out
     assert 'Targets of issue 8' in out and 'taut' in out
+    assert 'Targets of issue 14' in out and 'What the score G decides' in out
+    assert 'timeout holds' in out
     summary = json.loads((tmp_path / 'summary.json').read_text())
-    assert set(summary) == {'speed', 'local_minima', 'shortening', 'optimality', 'targets'}
+    assert set(summary) == {'speed', 'local_minima', 'shortening', 'optimality', 'targets',
+                            'escapes', 'timeouts'}
     assert (tmp_path / 'summary.txt').read_text().startswith('apf_dwa_planner benchmark')
 
 

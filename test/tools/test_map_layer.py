@@ -132,7 +132,7 @@ def test_map_plan_picture(tmp_path):
     texts = legend_texts(figure)
     assert any(t.startswith('escape (') for t in texts)
     assert any(t.startswith('local minima: ') for t in texts)
-    assert any(t.startswith('shortened: ') for t in texts)
+    assert any(t.startswith('shortened, taut: ') for t in texts)
     assert 'classic APF: NO_VALID_PATH' in texts
     written = plot_scene(scene, classic, improved, tmp_path / 'room.png', grid=grid)
     image = imread(written)[..., :3]

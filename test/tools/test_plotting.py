@@ -11,13 +11,13 @@ from apf_dwa_planner.tools.plotting import CLASSIC_COLOUR
 from apf_dwa_planner.tools.plotting import ESCAPE_COLOUR
 from apf_dwa_planner.tools.plotting import IMPROVED_COLOUR
 from apf_dwa_planner.tools.plotting import plot_scene
-from apf_dwa_planner.tools.plotting import plot_summary
 from apf_dwa_planner.tools.plotting import scene_figure
 from apf_dwa_planner.tools.plotting import SHORTENED_COLOUR
-from apf_dwa_planner.tools.plotting import summary_figure
-from apf_dwa_planner.tools.plotting import SummaryRow
 from apf_dwa_planner.tools.scenes import BUILTIN_SCENES
 from apf_dwa_planner.tools.scenes import Scene
+from apf_dwa_planner.tools.summary_chart import plot_summary
+from apf_dwa_planner.tools.summary_chart import summary_figure
+from apf_dwa_planner.tools.summary_chart import SummaryRow
 from matplotlib.image import imread
 import numpy as np
 import pytest
@@ -106,7 +106,7 @@ def test_improved_paths_and_escapes_are_drawn(trap):
     np.testing.assert_allclose(np.column_stack(escapes[0].get_data()),
                                [e.point for e in improved.escapes])
     texts = legend_texts(figure)
-    assert any(t.startswith('shortened: ') for t in texts)
+    assert any(t.startswith('shortened, taut: ') for t in texts)
     numbers = ' '.join(t.get_text() for t in figure.texts)
     ratio = 100.0 * improved.shortening_ratio
     assert f'({ratio:.1f} %)' in numbers
@@ -215,3 +215,43 @@ def test_package_imports_without_matplotlib():
     done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                           timeout=60)
     assert done.returncode == 0, done.stderr
+
+
+def test_the_paper_escape_and_the_paper_pass_are_drawn_and_named():
+    """Beside the default plan: the paper's escape in purple and the paper's pass dotted."""
+    from apf_dwa_planner.tools.plotting import PAPER_ESCAPE_COLOUR
+    scene = BUILTIN_SCENES['u_trap']
+    config = PlannerConfig(world_bounds=scene.world_bounds)
+    classic, improved = both(scene, config)
+    paper = plan(scene.start, scene.goal, scene.obstacles,
+                 dataclasses.replace(config, escape='paper'))
+    greedy = plan(scene.start, scene.goal, scene.obstacles,
+                  dataclasses.replace(config, shortening='paper'))
+    assert not paper.success and greedy.success
+    figure = scene_figure(scene, classic, improved, paper_escape=paper, paper_pass=greedy)
+    texts = legend_texts(figure)
+    assert f'improved, escape: paper (raw): {paper.status}' in texts
+    assert any(t.startswith("shortened, paper's pass: ") for t in texts)
+    assert 'where classic APF stopped' in texts
+    assert 'where improved, escape: paper (raw) stopped' in texts
+    purple = [line for line in lines(figure) if same_colour(line.get_color(), PAPER_ESCAPE_COLOUR)
+              and len(line.get_xdata()) == len(paper.raw_path)]
+    np.testing.assert_allclose(np.column_stack(purple[0].get_data()), paper.raw_path)
+    dotted = [line for line in lines(figure) if same_colour(line.get_color(), SHORTENED_COLOUR)
+              and line.get_linestyle() == ':']
+    np.testing.assert_allclose(np.column_stack(dotted[0].get_data()), greedy.optimized_path)
+    assert 'escape paper: NO_VALID_PATH' in ' '.join(t.get_text() for t in figure.texts)
+
+
+def test_markers_that_coincide_stay_visible(trap):
+    """Local minima above the start marker; classic dashed above the improved raw path."""
+    scene, classic, improved = trap
+    drawn = lines(scene_figure(scene, classic, improved))
+    start = [line for line in drawn if line.get_marker() == 'o' and line.get_label() == 'start']
+    minima = [line for line in drawn if line.get_marker() == '^']
+    assert minima[0].get_zorder() > start[0].get_zorder()
+    blue = [line for line in drawn if same_colour(line.get_color(), CLASSIC_COLOUR)
+            and line.get_marker() != 'x']
+    green = [line for line in drawn if same_colour(line.get_color(), IMPROVED_COLOUR)
+             and len(line.get_xdata()) == len(improved.raw_path)]
+    assert blue[0].get_zorder() > green[0].get_zorder() and blue[0].get_linestyle() == '--'
