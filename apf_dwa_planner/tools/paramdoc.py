@@ -1,15 +1,17 @@
 """
-Generate ``config/planner.yaml`` and the README's parameter table from the parameter schema.
+Generate ``config/planner.yaml``, the README's parameter table and ``doc/parameters.md``.
 
 The schema is :data:`apf_dwa_planner.ros.parameters.ALL_PARAMETERS`: the core's rows (one per
 :class:`~apf_dwa_planner.core.PlannerConfig` field) and the node's own. The constraints
 column is the same text ``ros2 param describe`` shows
 (:func:`apf_dwa_planner.ros.descriptors.constraints_text`). ``test/ros/test_parameters.py``
-checks that both files are up to date. Regenerate them with::
+checks that the files are up to date. The README holds a compact table (name, type, default,
+unit) and ``doc/parameters.md`` the full one (constraints and descriptions too). Regenerate
+them with::
 
     python -m apf_dwa_planner.tools.paramdoc --yaml > config/planner.yaml
-    python -m apf_dwa_planner.tools.paramdoc --markdown   # the README block
-    python -m apf_dwa_planner.tools.paramdoc --update .   # both, in place
+    python -m apf_dwa_planner.tools.paramdoc --markdown   # the full table
+    python -m apf_dwa_planner.tools.paramdoc --update .   # all three, in place
 """
 
 from __future__ import annotations
@@ -139,6 +141,39 @@ def markdown_table() -> str:
     return '\n'.join(lines) + '\n'
 
 
+def compact_table() -> str:
+    """
+    Build the README's compact parameter table: name, type, default and unit.
+
+    Returns
+    -------
+    str
+        The table, then a line that points to ``doc/parameters.md``.
+
+    """
+    lines = ['| Parameter | Type | Default | Unit |', '|---|---|---|---|']
+    for spec in ALL_PARAMETERS:
+        unit = (spec.unit or '-').replace('|', '\\|')
+        lines.append(f'| `{spec.name}` | {spec.kind} | {_markdown_default(spec)} | {unit} |')
+    return '\n'.join(lines) + '\n'
+
+
+PARAMETERS_PAGE = os.path.join('doc', 'parameters.md')
+"""The page with the full table, relative to the repository."""
+
+
+def parameters_page() -> str:
+    """Return ``doc/parameters.md``: a short introduction and the full table."""
+    return ('# Parameters of the `apf_dwa_planner` node\n\n'
+            'Generated from the one parameter schema (`apf_dwa_planner/ros/parameters.py`, '
+            'whose planning rows are the fields of `apf_dwa_planner.core.PlannerConfig`) by '
+            '`python -m apf_dwa_planner.tools.paramdoc --update .`, which writes '
+            "`config/planner.yaml` and the README's compact table too; a test fails when they "
+            'drift. The constraints are what `ros2 param describe /apf_dwa_planner NAME` '
+            'shows. A `ros2 param set` is validated whole and applied at once to the next '
+            'plan, or rejected with a reason that changes nothing.\n\n' + markdown_table())
+
+
 def replace_readme_block(text: str, table: Optional[str] = None) -> str:
     """
     Put the parameter table between the README's marker lines.
@@ -148,7 +183,7 @@ def replace_readme_block(text: str, table: Optional[str] = None) -> str:
     text : str
         README content holding the lines :data:`README_BEGIN` and :data:`README_END`.
     table : str, optional
-        The table; :func:`markdown_table` by default.
+        The table; :func:`compact_table` by default.
 
     Returns
     -------
@@ -161,7 +196,7 @@ def replace_readme_block(text: str, table: Optional[str] = None) -> str:
         If the markers are missing or out of order.
 
     """
-    table = markdown_table() if table is None else table
+    table = compact_table() if table is None else table
     begin = text.find(README_BEGIN)
     end = text.find(README_END)
     if begin < 0 or end < begin:
@@ -220,7 +255,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     group.add_argument('--yaml', action='store_true', help='print config/planner.yaml')
     group.add_argument('--markdown', action='store_true', help='print the README table')
     group.add_argument('--update', metavar='DIR',
-                       help='rewrite DIR/config/planner.yaml and the block in DIR/README.md')
+                       help='rewrite DIR/config/planner.yaml, DIR/doc/parameters.md and the '
+                            'block in DIR/README.md')
     args = parser.parse_args(argv)
     if args.yaml:
         sys.stdout.write(yaml_text())
@@ -235,7 +271,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             text = stream.read()
         with open(readme_path, 'w', encoding='utf-8') as stream:
             stream.write(replace_readme_block(text))
-        print(f'wrote {config_path} and the parameter table in {readme_path}')
+        page_path = os.path.join(args.update, PARAMETERS_PAGE)
+        os.makedirs(os.path.dirname(page_path), exist_ok=True)
+        with open(page_path, 'w', encoding='utf-8') as stream:
+            stream.write(parameters_page())
+        print(f'wrote {config_path}, {page_path} and the parameter table in {readme_path}')
     return 0
 
 

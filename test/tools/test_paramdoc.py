@@ -11,8 +11,11 @@ from pathlib import Path
 
 from apf_dwa_planner.ros.parameters import ALL_PARAMETERS
 from apf_dwa_planner.ros.parameters import NODE_NAME
+from apf_dwa_planner.tools.paramdoc import compact_table
 from apf_dwa_planner.tools.paramdoc import main
 from apf_dwa_planner.tools.paramdoc import markdown_table
+from apf_dwa_planner.tools.paramdoc import PARAMETERS_PAGE
+from apf_dwa_planner.tools.paramdoc import parameters_page
 from apf_dwa_planner.tools.paramdoc import readme_block
 from apf_dwa_planner.tools.paramdoc import replace_readme_block
 from apf_dwa_planner.tools.paramdoc import yaml_text
@@ -51,9 +54,23 @@ def test_generated_yaml_holds_every_default_with_a_comment():
 
 def test_readme_block_equals_generated_table():
     text = (REPO / 'README.md').read_text(encoding='utf-8')
-    assert readme_block(text) == markdown_table(), (
+    assert readme_block(text) == compact_table(), (
         'the README parameter table is stale: run python -m apf_dwa_planner.tools.paramdoc '
         '--update .')
+
+
+def test_parameters_page_equals_generated_text():
+    text = (REPO / PARAMETERS_PAGE).read_text(encoding='utf-8')
+    assert text == parameters_page(), (
+        'doc/parameters.md is stale: run python -m apf_dwa_planner.tools.paramdoc --update .')
+    assert markdown_table() in text
+
+
+def test_compact_table_has_one_row_per_parameter():
+    lines = compact_table().splitlines()
+    assert len(lines) == 2 + len(ALL_PARAMETERS)
+    for spec, line in zip(ALL_PARAMETERS, lines[2:]):
+        assert line.startswith(f'| `{spec.name}` | {spec.kind} |')
 
 
 def test_markdown_table_has_one_row_per_parameter():
@@ -69,7 +86,7 @@ def test_replace_readme_block_round_trip():
     new = replace_readme_block(text)
     assert new.startswith('# T\n\nintro\n<!-- parameters:begin -->\n')
     assert new.endswith('<!-- parameters:end -->\nrest\n')
-    assert readme_block(new) == markdown_table()
+    assert readme_block(new) == compact_table()
     with pytest.raises(ValueError):
         replace_readme_block('# no markers\n')
 
@@ -81,11 +98,12 @@ def test_main_prints_yaml_and_markdown(capsys):
     assert capsys.readouterr().out == markdown_table()
 
 
-def test_main_update_rewrites_both_files(tmp_path):
+def test_main_update_rewrites_the_three_files(tmp_path):
     (tmp_path / 'config').mkdir()
     (tmp_path / 'README.md').write_text(
         '# x\n<!-- parameters:begin -->\n<!-- parameters:end -->\n', encoding='utf-8')
     assert main(['--update', str(tmp_path)]) == 0
     assert (tmp_path / 'config' / 'planner.yaml').read_text(encoding='utf-8') == yaml_text()
     assert readme_block((tmp_path / 'README.md').read_text(encoding='utf-8')) \
-        == markdown_table()
+        == compact_table()
+    assert (tmp_path / PARAMETERS_PAGE).read_text(encoding='utf-8') == parameters_page()
