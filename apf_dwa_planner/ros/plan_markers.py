@@ -9,7 +9,8 @@ go), then one namespace per kind, so that each can be shown or hidden in RViz:
 * ``local_minima``: one ``SPHERE_LIST`` (id 0), a red sphere at every local minimum met;
 * ``hit_points``: one ``SPHERE_LIST`` (id 0), an orange sphere where each escape that followed
   the obstacles' boundary began to follow it;
-* ``escape_<route>`` (``escape_boundary``, ``escape_navigation``, one per kind of escape):
+* ``escape_<route>`` (``escape_paper``, ``escape_boundary``, ``escape_navigation``, one per
+  kind of escape):
   a ``LINE_STRIP`` per escape (id: its place among the plan's escapes), the raw path from the
   local minimum to where APF resumed.
 """
@@ -35,6 +36,7 @@ COLOURS = {
     'hit_points': (1.0, 0.55, 0.0, 1.0),
     'escape_boundary': (0.8, 0.1, 0.8, 0.9),
     'escape_navigation': (0.0, 0.7, 0.8, 0.9),
+    'escape_paper': (0.56, 0.27, 0.68, 0.9),
 }
 """Colour ``(r, g, b, a)`` of each namespace; another escape route is drawn grey."""
 

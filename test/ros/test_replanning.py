@@ -261,17 +261,29 @@ def test_the_worker_prepares_refuses_and_knows_the_same_map(worker):
     assert not worker.busy
 
 
-def test_only_the_newest_waiting_map_is_prepared(worker):
-    big = np.zeros((1500, 1500), dtype=np.int8)        # long enough to queue behind
+def test_only_the_newest_waiting_map_is_prepared(worker, monkeypatch):
+    import apf_dwa_planner.ros.map_worker as map_worker
+    started, release = threading.Event(), threading.Event()
+    prepare = map_worker.PreparedMap
+
+    def held(grid):                                   # the first map stays in preparation
+        if not started.is_set():
+            started.set()
+            assert release.wait(30.0)
+        return prepare(grid)
+
+    monkeypatch.setattr(map_worker, 'PreparedMap', held)
+    big = np.zeros((150, 150), dtype=np.int8)
     worker.submit(map_msg(big, 0.05, (0.0, 0.0, 0.0), 'map', (1, 0)), 1)
+    assert started.wait(30.0)                         # the worker is busy with it
     for k in range(2, 8):
         worker.submit(room_msg((k, 0), values=np.where(ROOM.values > 0, 100, k)), k)
+    release.set()
     outcomes = []
     while worker.busy or not outcomes or outcomes[-1].values.stamp != (7, 0):
         outcomes += worker.woken.outcomes(worker, 1)
     stamps = [o.values.stamp for o in outcomes]
-    assert stamps[0] == (1, 0) and stamps[-1] == (7, 0)
-    assert len(stamps) < 7, stamps                    # some waiting maps were superseded
+    assert stamps == [(1, 0), (7, 0)], stamps         # the maps in between were superseded
     assert all(o.kind == 'ready' for o in outcomes)
 
 
