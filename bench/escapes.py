@@ -20,8 +20,10 @@ run (the planner has no switch for them: they are experiments, not settings).
 
 Last, the targets of issue 14 on the same scenes, with the default settings (escape
 ``auto``, shortening ``taut``): taut / optimum median <= 1.003, p95 <= 1.05, max <= 1.3;
-planning time median <= 1.5 ms and p95 <= 6 ms; shortened / optimum on the U traps <= 1.3
-for every mode but the paper's pass. Times are from this run only; compare ratios.
+planning time median <= 1.5 ms and p95 <= 6 ms; taut costs at most 0.5 ms more than the
+paper's pass at the median (per scene, both timed as the minimum of 3 runs); shortened /
+optimum on the U traps <= 1.3 for every mode but the paper's pass. Times are from this run
+only; compare ratios.
 """
 
 from __future__ import annotations
@@ -58,9 +60,9 @@ SLOW_RUN = 0.1
 """A plan slower than this (s) is not repeated."""
 
 
-def _timed(bs: BenchScene, method: str, escape_mode: str, repeats: int
-           ) -> Dict[str, Any]:
-    config = bs.config(escape=escape_mode)
+def _timed(bs: BenchScene, method: str, escape_mode: str, repeats: int,
+           **changes: Any) -> Dict[str, Any]:
+    config = bs.config(escape=escape_mode, **changes)
     first: Optional[PlanResult] = None
     best = float('inf')
     for _ in range(max(1, repeats)):
@@ -177,7 +179,8 @@ def score_table(scenes: Sequence[BenchScene], plans: Dict[str, Dict[str, Dict[st
 
 ISSUE_14: Dict[str, Any] = {
     'taut_median': ('<=', 1.003), 'taut_p95': ('<=', 1.05), 'taut_max': ('<=', 1.3),
-    'time_median_ms': ('<=', 1.5), 'time_p95_ms': ('<=', 6.0), 'u_trap_max': ('<=', 1.3),
+    'time_median_ms': ('<=', 1.5), 'time_p95_ms': ('<=', 6.0),
+    'taut_extra_ms': ('<=', 0.5), 'u_trap_max': ('<=', 1.3),
 }
 """The targets of issue 14 on the circle scenes: key to (comparison, bound)."""
 
@@ -187,6 +190,10 @@ def issue_14_targets(scenes: Sequence[BenchScene],
     """Measure the targets of :data:`ISSUE_14` from the default plans and the U traps."""
     solvable = [bs for bs in scenes if bs.solvable]
     default = {bs.name: _timed(bs, 'improved', 'auto', 3) for bs in solvable}
+    greedy = {bs.name: _timed(bs, 'improved', 'auto', 3, shortening='paper')
+              for bs in solvable}
+    extra = stats(1e3 * (default[bs.name]['time_s'] - greedy[bs.name]['time_s'])
+                  for bs in solvable)
     ok = [bs for bs in solvable if default[bs.name]['result'].success]
     taut = stats(default[bs.name]['result'].optimized_length / bs.optimum for bs in ok)
     times = stats(1e3 * default[bs.name]['time_s'] for bs in solvable)
@@ -200,17 +207,19 @@ def issue_14_targets(scenes: Sequence[BenchScene],
                 worst = max(worst, result.optimized_length / bs.optimum)
     values = {'taut_median': taut['median'], 'taut_p95': taut['p95'], 'taut_max': taut['max'],
               'time_median_ms': times['median'], 'time_p95_ms': times['p95'],
-              'u_trap_max': worst}
+              'taut_extra_ms': extra['median'], 'u_trap_max': worst}
     labels = {'taut_median': 'taut / optimum: median', 'taut_p95': 'taut / optimum: p95',
               'taut_max': 'taut / optimum: max',
               'time_median_ms': 'planning time (defaults): median, ms',
               'time_p95_ms': 'planning time (defaults): p95, ms',
+              'taut_extra_ms': 'taut minus paper shortening, per scene: median, ms',
               'u_trap_max': 'U traps, shortened / optimum (farthest, optimal, taut): max'}
     rows = []
     for key, (op, bound) in ISSUE_14.items():
         value = values[key]
         met = value <= bound if op == '<=' else value >= bound
-        rows.append([labels[key], fmt(value, 4 if 'taut' in key else 2), f'{op} {bound:g}',
+        digits = 4 if key in ('taut_median', 'taut_p95', 'taut_max') else 2
+        rows.append([labels[key], fmt(value, digits), f'{op} {bound:g}',
                      targets.verdict_text(bool(met))])
     return {'values': values, 'rows': rows, 'solved': len(ok), 'solvable': len(solvable)}
 
