@@ -24,6 +24,7 @@ from pathlib import Path
 import signal
 from typing import Optional, TYPE_CHECKING
 
+from apf_dwa_planner.core.grid import DEFAULT_OCCUPIED_THRESHOLD
 from apf_dwa_planner.tools.demo_report import PipelineError
 from apf_dwa_planner.tools.demo_report import say
 from apf_dwa_planner.tools.map_io import EXAMPLE_GOAL
@@ -79,7 +80,8 @@ def office_world() -> 'World':
 def _draw(axes: 'Axes', world: 'World', result: 'MissionResult', known: np.ndarray,
           driven: int, taken: int) -> None:
     """Draw the map known then, the paths taken so far, the trajectory so far."""
-    draw_map_layer(axes, MapLayer.from_values(known, world.resolution, world.origin, 65, False))
+    draw_map_layer(axes, MapLayer.from_values(known, world.resolution, world.origin,
+                                              DEFAULT_OCCUPIED_THRESHOLD, False))
     for k, path in enumerate(result.paths[:taken]):
         newest = k == taken - 1
         axes.plot(path[:, 0], path[:, 1], color='tab:red' if newest else 'tab:orange',

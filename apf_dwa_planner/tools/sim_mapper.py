@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from typing import Callable, Optional, Sequence, Tuple
 
+from apf_dwa_planner.core.grid import DEFAULT_OCCUPIED_THRESHOLD
 from apf_dwa_planner.ros.client import PlannerClient
 from apf_dwa_planner.ros.client import SimLink
 import numpy as np
@@ -56,7 +57,8 @@ class Reveal:
     """
 
     def __init__(self, truth: npt.ArrayLike, resolution: float, origin: Sequence[float],
-                 sensor_range: float = SENSOR_RANGE, occupied: int = 65) -> None:
+                 sensor_range: float = SENSOR_RANGE,
+                 occupied: int = DEFAULT_OCCUPIED_THRESHOLD) -> None:
         self.truth = np.asarray(truth, dtype=np.int8)
         self.resolution = float(resolution)
         self.origin: Origin = (float(origin[0]), float(origin[1]), float(origin[2]))
