@@ -278,10 +278,41 @@ def path_headings(path: npt.ArrayLike) -> FloatArray:
     return headings
 
 
+def path_orientations(points: FloatArray,
+                      final_orientation: Optional[Quaternion] = None) -> FloatArray:
+    """
+    Orientation ``(x, y, z, w)`` of every pose of a path, as :func:`path_to_msg` gives them.
+
+    Parameters
+    ----------
+    points : ndarray, shape (N, 2)
+        Points in m.
+    final_orientation : geometry_msgs.msg.Quaternion, optional
+        Orientation of the last pose; by default it faces along the path.
+
+    Returns
+    -------
+    ndarray, shape (N, 4)
+        The unit quaternion of each :func:`path_headings` yaw, ``(0, 0, sin(yaw/2),
+        cos(yaw/2))``, the last row ``final_orientation`` when given.
+
+    """
+    half = 0.5 * path_headings(points)
+    quaternions = np.zeros((len(half), 4))
+    quaternions[:, 2], quaternions[:, 3] = np.sin(half), np.cos(half)
+    if len(half) and final_orientation is not None:
+        q = final_orientation
+        quaternions[-1] = (q.x, q.y, q.z, q.w)
+    return quaternions
+
+
 def path_to_msg(path: npt.ArrayLike, header: Header,
                 final_orientation: Optional[Quaternion] = None) -> Path:
     """
     Build a ``nav_msgs/Path`` whose poses all carry the path's header.
+
+    The node publishes the same content as bytes (:func:`apf_dwa_planner.ros.wire.
+    path_bytes`); this is the message object, for the ``plan`` service's response.
 
     Parameters
     ----------
@@ -295,23 +326,19 @@ def path_to_msg(path: npt.ArrayLike, header: Header,
     Returns
     -------
     nav_msgs.msg.Path
-        One pose per point; each pose faces along the segment leaving it.
+        One pose per point; each pose faces along the segment leaving it
+        (:func:`path_orientations`).
 
     """
-    msg = Path(header=header)
     points = np.asarray(path, dtype=np.float64).reshape(-1, 2)
-    headings = path_headings(points)
     poses = []
-    for (x, y), yaw in zip(points.tolist(), headings.tolist()):
+    for (x, y), (qx, qy, qz, qw) in zip(points.tolist(),
+                                        path_orientations(points, final_orientation).tolist()):
         pose = PoseStamped(header=header)
-        pose.pose.position.x = x
-        pose.pose.position.y = y
-        pose.pose.orientation = yaw_quaternion(yaw)
+        pose.pose.position.x, pose.pose.position.y = x, y
+        pose.pose.orientation = Quaternion(x=qx, y=qy, z=qz, w=qw)
         poses.append(pose)
-    if poses and final_orientation is not None:
-        poses[-1].pose.orientation = final_orientation
-    msg.poses = poses
-    return msg
+    return Path(header=header, poses=poses)
 
 
 def path_from_msg(msg: Path) -> FloatArray:
