@@ -6,6 +6,11 @@ answer, a replan, the arrival, a cancel: the triggers of
 :data:`~apf_dwa_planner.ros.status.PATH_TRIGGERS`), all with the goal's stamp; the k-th such
 status of a stamp therefore goes with the k-th paths of that stamp (topics may deliver in
 any order, so an answer is complete once all three are in).
+
+Paths are received as serialized bytes and read with numpy
+(:func:`~apf_dwa_planner.ros.wire.path_points`): rclpy would build a Python object per pose,
+about 28 us each, before the callback could even see the path. The message objects are built
+only when asked for (:class:`PathLog`).
 """
 
 from __future__ import annotations
@@ -13,17 +18,19 @@ from __future__ import annotations
 from dataclasses import dataclass
 from dataclasses import field
 import time
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, Iterator, List, Optional, overload, Sequence, Tuple, Union
 
-from apf_dwa_planner.ros.conversions import path_from_msg
 from apf_dwa_planner.ros.conversions import Stamp
 from apf_dwa_planner.ros.conversions import stamp_key
 from apf_dwa_planner.ros.status import PATH_TRIGGERS
 from apf_dwa_planner.ros.status import status_values
+from apf_dwa_planner.ros.wire import path_points
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path as PathMsg
 import numpy as np
 import numpy.typing as npt
+from rclpy.serialization import deserialize_message
+from rclpy.serialization import serialize_message
 
 FloatArray = npt.NDArray[np.float64]
 TOPICS = ('raw_path', 'optimized_path', 'planning_status')
@@ -101,45 +108,144 @@ def make_answer(status: DiagnosticArray, raw: FloatArray, optimized: FloatArray)
                   optimized=optimized, stamp=stamp_key(status.header.stamp), level=level)
 
 
+class ReceivedPath:
+    """
+    One path as received: its bytes, stamp and points; the message object on demand.
+
+    Parameters
+    ----------
+    data : bytes
+        The serialized ``nav_msgs/Path``.
+
+    """
+
+    __slots__ = ('data', 'stamp', 'points', '_msg')
+
+    def __init__(self, data: bytes) -> None:
+        self.data = data
+        stamp, _, points = path_points(data)
+        self.stamp: Stamp = stamp
+        self.points: FloatArray = points
+        self._msg: Optional[PathMsg] = None
+
+    def message(self) -> PathMsg:
+        """Return the ``nav_msgs/Path`` (deserialized once, on the first call)."""
+        if self._msg is None:
+            self._msg = deserialize_message(self.data, PathMsg)
+        return self._msg
+
+
+class PathLog(Sequence[PathMsg]):
+    """
+    The paths of one topic in arrival order: a sequence of ``nav_msgs/Path``.
+
+    Items are :class:`ReceivedPath` inside; indexing and iterating give the messages.
+    """
+
+    def __init__(self) -> None:
+        self.received: List[ReceivedPath] = []
+        """The paths as received (bytes, stamp, points)."""
+
+    def append(self, path: ReceivedPath) -> None:
+        """Add a path received."""
+        self.received.append(path)
+
+    def __len__(self) -> int:
+        """Return how many paths arrived."""
+        return len(self.received)
+
+    @overload
+    def __getitem__(self, index: int) -> PathMsg: ...
+
+    @overload
+    def __getitem__(self, index: slice) -> List[PathMsg]: ...
+
+    def __getitem__(self, index: Union[int, slice]) -> Union[PathMsg, List[PathMsg]]:
+        """Return the message (or messages) at ``index``."""
+        if isinstance(index, slice):
+            return [path.message() for path in self.received[index]]
+        return self.received[index].message()
+
+    def __iter__(self) -> Iterator[PathMsg]:
+        """Iterate over the messages."""
+        return (path.message() for path in self.received)
+
+    def __add__(self, other: Sequence[PathMsg]) -> List[PathMsg]:
+        """Return the messages of both, as a list (as adding two lists does)."""
+        return [*self, *other]
+
+
 class OutputLog:
     """
     Every ``raw_path``, ``optimized_path`` and ``planning_status`` received, by stamp.
 
     Attributes
     ----------
-    statuses, raw_paths, optimized_paths : list
-        The messages in arrival order.
+    statuses : list
+        The status messages in arrival order.
+    raw_paths, optimized_paths : PathLog
+        The paths in arrival order (messages when indexed).
 
     """
 
     def __init__(self) -> None:
         self.statuses: List[DiagnosticArray] = []
-        self.raw_paths: List[PathMsg] = []
-        self.optimized_paths: List[PathMsg] = []
-        self._lists = {'raw_path': self.raw_paths, 'optimized_path': self.optimized_paths,
-                       'planning_status': self.statuses}
-        self._by_stamp: Dict[str, Dict[Stamp, list]] = {topic: {} for topic in TOPICS}
+        self.raw_paths = PathLog()
+        self.optimized_paths = PathLog()
+        self._paths = {'raw_path': self.raw_paths, 'optimized_path': self.optimized_paths}
+        self._statuses: Dict[Stamp, List[DiagnosticArray]] = {}
+        self._by_stamp: Dict[str, Dict[Stamp, List[ReceivedPath]]] = {
+            topic: {} for topic in self._paths}
         self._arrival: Dict[str, Dict[Stamp, float]] = {topic: {} for topic in TOPICS}
+        self._received_ns: Dict[str, Dict[Stamp, Tuple[int, int]]] = {
+            topic: {} for topic in TOPICS}
         self._answers: Dict[Tuple[Stamp, int], Answer] = {}
 
     def keep(self, topic: str, msg: object) -> None:
-        """Keep a message of ``topic`` (one of :data:`TOPICS`)."""
-        key = stamp_key(msg.header.stamp)  # type: ignore[attr-defined]
-        self._lists[topic].append(msg)
-        self._by_stamp[topic].setdefault(key, []).append(msg)
+        """
+        Keep a message of ``topic`` (one of :data:`TOPICS`).
+
+        Parameters
+        ----------
+        topic : str
+            ``'planning_status'``, ``'raw_path'`` or ``'optimized_path'``.
+        msg : object
+            A ``DiagnosticArray`` for the status; for a path the serialized
+            ``nav_msgs/Path`` (bytes) or, from a caller's own subscription, the message.
+
+        """
+        received_ns = time.time_ns()
+        if topic in self._paths:
+            if not isinstance(msg, bytes):
+                msg = serialize_message(msg)
+            path = ReceivedPath(msg)
+            key = path.stamp
+            self._paths[topic].append(path)
+            self._by_stamp[topic].setdefault(key, []).append(path)
+        else:
+            status: DiagnosticArray = msg
+            key = stamp_key(status.header.stamp)
+            self.statuses.append(status)
+            self._statuses.setdefault(key, []).append(status)
         self._arrival[topic].setdefault(key, time.perf_counter())
+        self._received_ns[topic].setdefault(key, (received_ns, time.time_ns()))
 
     def arrival(self, stamp: Stamp, topic: str = 'planning_status') -> Optional[float]:
-        """Return :func:`time.perf_counter` at the first message of ``topic`` with ``stamp``."""
+        """Return :func:`time.perf_counter` once the first such message was kept (read)."""
         return self._arrival[topic].get(stamp)
+
+    def received_ns(self, stamp: Stamp, topic: str = 'planning_status'
+                    ) -> Optional[Tuple[int, int]]:
+        """Return :func:`time.time_ns` when that message's callback began, and when it was kept."""
+        return self._received_ns[topic].get(stamp)
 
     def statuses_for(self, stamp: Stamp,
                      trigger: Optional[str] = None) -> List[DiagnosticArray]:
         """Return the statuses received with this stamp (and ``trigger``), in order."""
-        return [s for s in self._by_stamp['planning_status'].get(stamp, [])
+        return [s for s in self._statuses.get(stamp, [])
                 if trigger is None or status_values(s).get('trigger') == trigger]
 
-    def paths_for(self, stamp: Stamp) -> Tuple[List[PathMsg], List[PathMsg]]:
+    def paths_for(self, stamp: Stamp) -> Tuple[List[ReceivedPath], List[ReceivedPath]]:
         """Return the raw and the optimized paths received with this stamp, in order."""
         return (list(self._by_stamp['raw_path'].get(stamp, [])),
                 list(self._by_stamp['optimized_path'].get(stamp, [])))
@@ -169,5 +275,5 @@ class OutputLog:
             if len(raws) <= index or len(optimized) <= index:
                 return None
             self._answers[(stamp, index)] = make_answer(
-                mine[index], path_from_msg(raws[index]), path_from_msg(optimized[index]))
+                mine[index], raws[index].points, optimized[index].points)
         return self._answers[(stamp, index)]

@@ -156,8 +156,10 @@ class PlannerClient(ServiceCaller):
         self.statuses = self.outputs.statuses
         self.raw_paths = self.outputs.raw_paths
         self.optimized_paths = self.outputs.optimized_paths
+        # Paths arrive as bytes, read with numpy (answers.PathLog): no object per pose.
         self.path_subscriptions = [
-            self.node.create_subscription(PathMsg, topic, self._keeper(topic), latched)
+            self.node.create_subscription(PathMsg, topic, self._keeper(topic), latched,
+                                          raw=True)
             for topic in ('raw_path', 'optimized_path')]
         self.status_subscription = self.node.create_subscription(
             DiagnosticArray, 'planning_status', self._keeper('planning_status'), latched)
@@ -375,6 +377,11 @@ class PlannerClient(ServiceCaller):
     def arrival(self, stamp: Stamp, topic: str = 'planning_status') -> Optional[float]:
         """Return :func:`time.perf_counter` at the first message of ``topic`` with ``stamp``."""
         return self.outputs.arrival(stamp, topic)
+
+    def received_ns(self, stamp: Stamp, topic: str = 'planning_status'
+                    ) -> Optional[Tuple[int, int]]:
+        """Return :func:`time.time_ns` when that message's callback began, and when it ended."""
+        return self.outputs.received_ns(stamp, topic)
 
     def statuses_for(self, stamp: Stamp,
                      trigger: Optional[str] = None) -> List[DiagnosticArray]:
