@@ -117,7 +117,7 @@ class PlannerNode(Node):
         self._store = MarkerStore(settings.frame_id)
         self._obstacles: Optional[FloatArray] = None
         self._last_obstacle_bytes = b''
-        self._out = Outputs(self)
+        self._out = Outputs(self, settings.frame_id)
         self._maps = MapInput(self, settings.frame_id, settings.map_rule, self._replan)
         self._goals = GoalPlanning(lambda: self._owner.settings, self._starts, self._maps,
                                    self.obstacles, self._out, self.get_fully_qualified_name(),

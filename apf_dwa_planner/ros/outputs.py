@@ -5,11 +5,16 @@ What the node publishes: both paths, the status and the planning markers, in one
 ``planning_status``, ``planning_markers``) and publishes an answer in the contract's order:
 both paths first, then the status (``apf_dwa_msgs_notes/README.md``), with one log line per
 status (info for the ``OK`` codes, a warning otherwise).
+
+Paths go out as serialized bytes (:func:`~apf_dwa_planner.ros.wire.path_bytes`: no Python
+object per pose), once :func:`~apf_dwa_planner.ros.wire.wire_matches` has found at start-up
+that the middleware reads them as the message objects; otherwise as message objects. The
+marks of :class:`~apf_dwa_planner.ros.timings.AnswerTimes` are taken here as each step ends.
 """
 
 from __future__ import annotations
 
-from typing import Optional, Sequence, Tuple
+from typing import Optional, Sequence, Tuple, Union
 
 from apf_dwa_planner.core import PlanResult
 from apf_dwa_planner.ros.conversions import path_to_msg
@@ -24,6 +29,9 @@ from apf_dwa_planner.ros.status import refusal_status
 from apf_dwa_planner.ros.status import result_status
 from apf_dwa_planner.ros.status import ResultCode
 from apf_dwa_planner.ros.status import Trigger
+from apf_dwa_planner.ros.timings import AnswerTimes
+from apf_dwa_planner.ros.wire import path_bytes
+from apf_dwa_planner.ros.wire import wire_matches
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Quaternion
 from nav_msgs.msg import Path
@@ -45,43 +53,77 @@ class Outputs:
     ----------
     node : rclpy.node.Node
         The node; its logger writes the one line of each answer.
+    frame_id : str
+        The planning frame (the frame of every path).
 
     """
 
-    def __init__(self, node: Node) -> None:
+    def __init__(self, node: Node, frame_id: str) -> None:
         self._logger = node.get_logger()
+        self.as_bytes = wire_matches(frame_id)
+        """Whether paths are published as serialized bytes."""
+        if not self.as_bytes:
+            self._logger.warning(
+                'the middleware does not read paths serialized as little-endian CDR as '
+                'rclpy builds them: publishing message objects (slower for long paths)')
         self.raw = node.create_publisher(Path, 'raw_path', OUTPUT_QOS)
         self.optimized = node.create_publisher(Path, 'optimized_path', OUTPUT_QOS)
         self.status = node.create_publisher(DiagnosticArray, 'planning_status', OUTPUT_QOS)
         self.markers = node.create_publisher(MarkerArray, 'planning_markers', MARKERS_QOS)
 
+    def path(self, points: FloatArray, header: Header,
+             orientation: Optional[Quaternion] = None) -> Union[bytes, Path]:
+        """Return a path as the publishers send it: bytes, or the message object."""
+        if self.as_bytes:
+            return path_bytes(points, header, orientation)
+        return path_to_msg(points, header, orientation)
+
     def paths(self, raw: FloatArray, optimized: FloatArray, header: Header,
-              orientation: Optional[Quaternion]) -> None:
+              orientation: Optional[Quaternion], times: Optional[AnswerTimes] = None
+              ) -> None:
         """Publish the raw and the optimized path (empty arrays give empty paths)."""
-        self.raw.publish(path_to_msg(raw, header, orientation))
-        self.optimized.publish(path_to_msg(optimized, header, orientation))
+        raw_msg = self.path(raw, header, orientation)
+        optimized_msg = self.path(optimized, header, orientation)
+        if times is not None:
+            times.mark('built')
+            times.poses = (len(raw), len(optimized))
+        self.raw.publish(raw_msg)
+        self.optimized.publish(optimized_msg)
+        if times is not None:
+            times.mark('published')
 
-    def empty_paths(self, header: Header) -> None:
+    def empty_paths(self, header: Header, times: Optional[AnswerTimes] = None) -> None:
         """Clear both paths: nothing stale may be taken for a plan to the new goal."""
-        self.raw.publish(Path(header=header))
-        self.optimized.publish(Path(header=header))
+        empty = self.path(np.zeros((0, 2)), header)
+        if times is not None:
+            times.mark('built')
+        self.raw.publish(empty)
+        self.optimized.publish(empty)
+        if times is not None:
+            times.mark('published')
 
-    def answer(self, msg: DiagnosticArray, line: str, ok: bool) -> None:
+    def answer(self, msg: DiagnosticArray, line: str, ok: bool,
+               times: Optional[AnswerTimes] = None) -> None:
         """Publish a status and log its line (info when ``ok``, else a warning)."""
         self.status.publish(msg)
+        if times is not None:
+            times.mark('status')
         if ok:
             self._logger.info(line)
         else:
             self._logger.warning(line)
+        if times is not None:
+            times.mark('logged')
 
     def result(self, result: PlanResult, header: Header, note: str, trigger: Trigger,
                start: Tuple[float, float], goal: Tuple[float, float], obstacles: int,
-               map_keys: KeyValues, extra: KeyValues) -> None:
+               map_keys: KeyValues, extra: KeyValues,
+               times: Optional[AnswerTimes] = None) -> None:
         """Publish the status of a plan (:func:`~apf_dwa_planner.ros.status.result_status`)."""
         (_, map_text), (_, map_stamp) = map_keys
         msg, line = result_status(header, result, note, trigger, start, goal, obstacles,
                                   map_text, map_stamp, extra)
-        self.answer(msg, line, result.success)
+        self.answer(msg, line, result.success, times)
 
     def event(self, header: Header, code: ResultCode, message: str, method: str,
               trigger: Trigger, start: Tuple[float, float], goal: Tuple[float, float],

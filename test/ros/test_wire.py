@@ -6,14 +6,17 @@ the client reads them back with numpy. Here those bytes are deserialized by the 
 (``rclpy.serialization``) and compared field by field with the message objects that
 :func:`~apf_dwa_planner.ros.conversions.path_to_msg` builds plainly; the reader is compared
 with rclpy's deserializer on bytes rclpy serialized, also of paths the node would never
-publish (poses with headers of their own).
+publish (poses with headers of their own). Over ROS, a subscriber that takes message objects
+receives exactly the plainly built path.
 """
 
 import math
 
 from apf_dwa_planner.ros.conversions import path_from_msg
 from apf_dwa_planner.ros.conversions import path_to_msg
+from apf_dwa_planner.ros.conversions import stamp_key
 from apf_dwa_planner.ros.conversions import unit_quaternion
+from apf_dwa_planner.ros.qos import OUTPUT_QOS
 from apf_dwa_planner.ros.wire import path_bytes
 from apf_dwa_planner.ros.wire import path_points
 from apf_dwa_planner.ros.wire import wire_matches
@@ -27,6 +30,8 @@ import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message
 from rclpy.serialization import serialize_message
+from ros_harness import harness_factory
+from ros_harness import NodeHarness
 from std_msgs.msg import Header
 
 FRAMES = ['', 'm', 'ma', 'map', 'odom', 'map_12345', 'wörld', 'a' * 64]
@@ -104,3 +109,26 @@ def test_path_points_reads_any_path_through_rclpy():
 
 def test_the_middleware_reads_the_bytes():
     assert all(wire_matches(frame) for frame in FRAMES)
+
+
+@pytest.fixture
+def make(ros_domain_id):
+    """Make harnesses with parameter overrides; close them after the test."""
+    yield from harness_factory(lambda **overrides: NodeHarness(ros_domain_id, overrides))
+
+
+def test_a_subscriber_of_message_objects_receives_the_plain_path(make):
+    h = make(start=[0.0, 0.0])
+    assert h.node._out.as_bytes                          # the node publishes bytes
+    got = []
+    h.probe.create_subscription(Path, 'raw_path', got.append, OUTPUT_QOS)
+    h.client.set_obstacles([(3.0, 0.0, 0.5)])
+    h.spin_until(lambda: len(h.node.obstacles()) == 1, 'the obstacle')
+    q = (0.0, 0.0, math.sin(0.3), math.cos(0.3))
+    stamp = h.send_goal(6.0, 0.0, q=q)
+    h.spin_until(lambda: any(m.header.stamp == stamp for m in got), 'the raw path')
+    msg = next(m for m in got if m.header.stamp == stamp)
+    answer = h.client.wait_for_answer(stamp_key(stamp), h.DEADLINE)
+    assert answer.success and len(msg.poses) == len(answer.raw) > 2
+    final = unit_quaternion(Quaternion(x=q[0], y=q[1], z=q[2], w=q[3]))
+    assert_same_path(msg, path_to_msg(answer.raw, Header(stamp=stamp, frame_id='map'), final))
