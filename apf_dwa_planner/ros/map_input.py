@@ -16,11 +16,11 @@ from typing import Callable, List, Optional, Tuple
 from apf_dwa_planner.core.grid import PreparedMap
 from apf_dwa_planner.ros.conversions import stamp_text
 from apf_dwa_planner.ros.map_conversions import MapValues
+from apf_dwa_planner.ros.map_worker import MapMessage
 from apf_dwa_planner.ros.map_worker import MapOutcome
 from apf_dwa_planner.ros.map_worker import MapRule
 from apf_dwa_planner.ros.map_worker import MapWorker
 from apf_dwa_planner.ros.status import NO_MAP
-from nav_msgs.msg import OccupancyGrid
 from rclpy.node import Node
 
 LONGEST_ARRIVAL_S = 3600.0
@@ -61,14 +61,14 @@ class MapInput:
         """Whether a map is waiting for, or in, preparation."""
         return self._worker is not None and self._worker.busy
 
-    def submit(self, msg: OccupancyGrid, received_ns: Optional[int] = None) -> None:
+    def submit(self, msg: MapMessage, received_ns: Optional[int] = None) -> None:
         """
         Hand a map to the worker; plans use the previous map until it is ready.
 
         Parameters
         ----------
-        msg : nav_msgs.msg.OccupancyGrid
-            The map.
+        msg : nav_msgs.msg.OccupancyGrid or bytes
+            The map, or the map serialized.
         received_ns : int, optional
             When the middleware received it (system clock, ns since the epoch), for the
             ``ready in`` time; this call's time when omitted or implausible.

@@ -1,11 +1,13 @@
 """
 Maps prepared off the executor: the :class:`MapWorker` thread.
 
-A map message is checked (:func:`~apf_dwa_planner.ros.map_conversions.map_values`), turned
-into obstacles by the node's rule (``occupied_threshold``, ``unknown_is_obstacle``) and
-prepared (:class:`~apf_dwa_planner.core.grid.PreparedMap`: its distance transform, about 2 s
-for 4,000 x 4,000 cells) in a thread of its own, so that the node's executor goes on serving
-goals, poses and replans with the previous map meanwhile. numpy's heavy calls release the
+A map message (or its serialized bytes, as the node's subscription takes it, read by
+:func:`~apf_dwa_planner.ros.wire.occupancy_grid` here rather than in a callback) is checked
+(:func:`~apf_dwa_planner.ros.map_conversions.map_values`), turned into obstacles by the
+node's rule (``occupied_threshold``, ``unknown_is_obstacle``) and prepared
+(:class:`~apf_dwa_planner.core.grid.PreparedMap`: its distance transform, about 2 s for 4,000
+x 4,000 cells) in a thread of its own, so that the node's executor goes on serving goals,
+poses and replans with the previous map meanwhile. numpy's heavy calls release the
 GIL, so the executor keeps its share of the interpreter while a map is prepared.
 
 * **The newest only.** One map waits at a time: a map that arrives while another waits
@@ -24,11 +26,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 import threading
 import time
-from typing import Callable, List, Literal, Optional, Tuple
+from typing import Callable, List, Literal, Optional, Tuple, Union
 
 from apf_dwa_planner.core.grid import PreparedMap
 from apf_dwa_planner.ros.map_conversions import map_values
 from apf_dwa_planner.ros.map_conversions import MapValues
+from apf_dwa_planner.ros.wire import occupancy_grid
 from nav_msgs.msg import OccupancyGrid
 
 MapRule = Tuple[int, bool]
@@ -36,6 +39,9 @@ MapRule = Tuple[int, bool]
 
 OutcomeKind = Literal['ready', 'unchanged', 'rederived', 'refused']
 """What a job gave: a new map, the same cells again, the last map under a new rule, none."""
+
+MapMessage = Union[OccupancyGrid, bytes]
+"""A map as a message or serialized."""
 
 JOIN_TIMEOUT = 30.0
 """Longest wait in s for a preparation in progress when the worker is closed."""
@@ -102,7 +108,7 @@ class MapWorker:
         self._rule = rule
         self._wake = wake
         self._lock = threading.Condition()
-        self._pending: Optional[Tuple[OccupancyGrid, int]] = None
+        self._pending: Optional[Tuple[MapMessage, int]] = None
         self._rederive_ns: Optional[int] = None
         self._working = False
         self._closed = False
@@ -119,7 +125,7 @@ class MapWorker:
         with self._lock:
             return self._working or self._pending is not None or self._rederive_ns is not None
 
-    def submit(self, msg: OccupancyGrid, received_ns: int) -> None:
+    def submit(self, msg: MapMessage, received_ns: int) -> None:
         """Hand a map message over (it replaces a waiting one); returns at once."""
         with self._lock:
             self._pending = (msg, received_ns)
@@ -175,9 +181,11 @@ class MapWorker:
             if outcomes and not closed:
                 self._wake()
 
-    def _prepare(self, msg: OccupancyGrid, received_ns: int, rule: MapRule) -> MapOutcome:
+    def _prepare(self, msg: MapMessage, received_ns: int, rule: MapRule) -> MapOutcome:
         """Check a message and prepare its map, unless it is the last accepted one again."""
         try:
+            if isinstance(msg, bytes):
+                msg = occupancy_grid(msg)
             values = map_values(msg, self._frame_id)
         except (ValueError, MemoryError) as error:
             return MapOutcome('refused', None, None, rule, str(error), received_ns,

@@ -6,8 +6,8 @@ active goal and the obstacles, and hands each job to its part: the parameters to
 :class:`~apf_dwa_planner.ros.parameter_owner.NodeParameters`, the start to
 :class:`~apf_dwa_planner.ros.start_tracker.StartTracker`, maps to
 :class:`~apf_dwa_planner.ros.map_input.MapInput` (prepared off the executor by its worker
-thread), the choice between the current
-and a new path to :class:`~apf_dwa_planner.ros.replanning.PathKeeper`, the publishing to
+thread), the answers of the active goal to :class:`~apf_dwa_planner.ros.planning.GoalPlanning`
+(plans run on its worker thread, off the executor), the publishing to
 :class:`~apf_dwa_planner.ros.outputs.Outputs`; every plan is one call of
 :func:`apf_dwa_planner.core.plan`. :func:`main` is the ``planner`` executable. The interface
 (topics, QoS, frames, stamps, failure semantics, services, parameters) is described once, in
@@ -16,13 +16,11 @@ the message contract: ``apf_dwa_msgs_notes/README.md``.
 
 from __future__ import annotations
 
-import signal
 import sys
-from typing import Dict, FrozenSet, List, Optional, Tuple
+from typing import Deque, Dict, FrozenSet, List, Optional, Tuple
 
 from apf_dwa_planner.core.grid import PreparedMap
 from apf_dwa_planner.ros.conversions import orientation_note
-from apf_dwa_planner.ros.conversions import path_to_msg
 from apf_dwa_planner.ros.conversions import pose_problem
 from apf_dwa_planner.ros.conversions import pose_xy
 from apf_dwa_planner.ros.conversions import stamp_is_zero
@@ -30,6 +28,7 @@ from apf_dwa_planner.ros.conversions import stamp_text
 from apf_dwa_planner.ros.conversions import unit_quaternion
 from apf_dwa_planner.ros.map_conversions import MapValues
 from apf_dwa_planner.ros.map_input import MapInput
+from apf_dwa_planner.ros.map_worker import MapMessage
 from apf_dwa_planner.ros.markers import MarkerStore
 from apf_dwa_planner.ros.outputs import Outputs
 from apf_dwa_planner.ros.parameter_owner import NodeParameters
@@ -46,11 +45,11 @@ from apf_dwa_planner.ros.qos import POSE_QOS
 from apf_dwa_planner.ros.replanning import arrived
 from apf_dwa_planner.ros.start_tracker import StartSource
 from apf_dwa_planner.ros.start_tracker import StartTracker
-from apf_dwa_planner.ros.startup import init_error_line
-from apf_dwa_planner.ros.startup import spin
+from apf_dwa_planner.ros.startup import run_node
 from apf_dwa_planner.ros.status import format_point
 from apf_dwa_planner.ros.status import ResultCode
 from apf_dwa_planner.ros.status import Trigger
+from apf_dwa_planner.ros.timings import AnswerTimes
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose
 from geometry_msgs.msg import PoseStamped
@@ -61,17 +60,11 @@ from nav_msgs.msg import Path
 from nav_msgs.srv import GetPlan
 import numpy as np
 import numpy.typing as npt
-import rclpy
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo
 from rclpy.event_handler import SubscriptionEventCallbacks
-from rclpy.executors import ExternalShutdownException
-from rclpy.logging import get_logger
-from rclpy.logging import get_logger_level
-from rclpy.logging import LoggingSeverity
-from rclpy.logging import set_logger_level
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
-from rclpy.signals import SignalHandlerOptions
 from rclpy.timer import Timer
 from std_msgs.msg import Header
 from std_srvs.srv import Trigger as TriggerSrv
@@ -119,15 +112,17 @@ class PlannerNode(Node):
         self._last_obstacle_bytes = b''
         self._out = Outputs(self, settings.frame_id)
         self._maps = MapInput(self, settings.frame_id, settings.map_rule, self._replan)
+        worker_guard = self.create_guard_condition(self._on_worker_event)
         self._goals = GoalPlanning(lambda: self._owner.settings, self._starts, self._maps,
                                    self.obstacles, self._out, self.get_fully_qualified_name(),
-                                   self._now_ns)
+                                   self._now_ns, worker_guard.trigger)
         # The executor serves ready subscriptions in creation order: obstacles and the start
-        # that arrived together with a goal are applied before the goal is planned. rclpy
-        # passes the message info (its reception time) to a two-argument callback; its
-        # annotation knows only the one-argument kind.
+        # that arrived together with a goal are applied before the goal's plan takes them.
+        # rclpy passes the message info (its reception time) to a two-argument callback; its
+        # annotation knows only the one-argument kind. A map is taken as bytes: the worker
+        # deserializes it (about 90 ms for 4,000 x 4,000 cells).
         self.create_subscription(OccupancyGrid, 'map', self._on_map,  # type: ignore[arg-type]
-                                 MAP_QOS)
+                                 MAP_QOS, raw=True)
         quiet = SubscriptionEventCallbacks(
             incompatible_qos=self._on_incompatible_obstacle_qos, use_default_callbacks=False)
         self.create_subscription(MarkerArray, 'obstacles', self._on_obstacle_bytes,
@@ -138,8 +133,12 @@ class PlannerNode(Node):
                                  self._on_initial_pose, GOAL_QOS)
         self.create_subscription(PoseWithCovarianceStamped, 'pose', self._on_pose, POSE_QOS)
         self.create_subscription(Odometry, 'odom', self._on_odom, POSE_QOS)
-        self.create_subscription(PoseStamped, 'goal_pose', self._on_goal, GOAL_QOS)
-        self.create_service(GetPlan, 'plan', self._on_plan_service)
+        self.create_subscription(PoseStamped, 'goal_pose',
+                                 self._on_goal, GOAL_QOS)  # type: ignore[arg-type]
+        # The plan service is a coroutine that awaits its plan: in a group of its own, so
+        # that the node's default (mutually exclusive) group goes on serving the rest.
+        self.create_service(GetPlan, 'plan', self._on_plan_service,
+                            callback_group=ReentrantCallbackGroup())
         self.create_service(TriggerSrv, 'cancel', self._on_cancel)
         self._timer: Optional[Timer] = None
         self._set_timer(settings.replan_period)
@@ -154,10 +153,27 @@ class PlannerNode(Node):
             f'obstacles')
 
     def destroy_node(self) -> None:
-        """Stop the map worker (a preparation in progress is finished), then the node."""
+        """Stop the workers (a plan in progress publishes nothing), then the node."""
+        if hasattr(self, '_goals'):
+            self._goals.close()
         if hasattr(self, '_maps'):
             self._maps.close()
         super().destroy_node()
+
+    @property
+    def timings(self) -> Deque[AnswerTimes]:
+        """Return the marks of the newest answers (oldest first), for the benchmarks."""
+        return self._goals.timings
+
+    @property
+    def plan_failures(self) -> int:
+        """Return how many plan jobs raised (each also raised in a callback, or logged)."""
+        return self._goals.worker.failures
+
+    @property
+    def planning_busy(self) -> bool:
+        """Whether a plan waits or runs on the worker thread."""
+        return self._goals.worker.busy
 
     @property
     def settings(self) -> NodeSettings:
@@ -210,6 +226,7 @@ class PlannerNode(Node):
         if not np.array_equal(old.static_obstacles, new.static_obstacles):
             self._obstacles = None
             self._replan()
+        self._goals.refresh()      # waiting plans take the new settings
 
     # ----------------------------------------------------------------------------------
     # Inputs
@@ -228,8 +245,10 @@ class PlannerNode(Node):
             return ''
         return f'{what} had an empty frame_id, taken as {self.settings.frame_id!r}'
 
-    def _on_goal(self, msg: PoseStamped) -> None:
+    def _on_goal(self, msg: PoseStamped, info: Dict[str, object]) -> None:
         """Plan from the newest start to a new goal and publish the results."""
+        received = info.get('received_timestamp') if isinstance(info, dict) else None
+        times = AnswerTimes.start('goal', received if isinstance(received, int) else None)
         stamp = msg.header.stamp
         problem = pose_problem(msg.pose, 'goal')
         code: ResultCode = 'INVALID_GOAL'
@@ -245,7 +264,7 @@ class PlannerNode(Node):
             stamp = self.get_clock().now().to_msg()
         self._goals.accept(ActiveGoal(xy=pose_xy(msg.pose), stamp=stamp,
                                       orientation=unit_quaternion(msg.pose.orientation),
-                                      note='; '.join(notes)))
+                                      note='; '.join(notes)), times)
 
     def _on_initial_pose(self, msg: PoseWithCovarianceStamped) -> None:
         """Take an ``initialpose`` as the newest start."""
@@ -297,12 +316,12 @@ class PlannerNode(Node):
         response.success, response.message = True, message
         return response
 
-    def _on_map(self, msg: OccupancyGrid, info: Dict[str, object]) -> None:
-        """Take a map from the subscription, with the time the middleware received it."""
+    def _on_map(self, data: bytes, info: Dict[str, object]) -> None:
+        """Take a serialized map from the subscription, with its reception time."""
         received = info.get('received_timestamp') if isinstance(info, dict) else None
-        self.apply_map(msg, received if isinstance(received, int) else None)
+        self.apply_map(data, received if isinstance(received, int) else None)
 
-    def apply_map(self, msg: OccupancyGrid, received_ns: Optional[int] = None) -> None:
+    def apply_map(self, msg: MapMessage, received_ns: Optional[int] = None) -> None:
         """
         Hand a map to the worker: once ready it is planned on and the active goal replanned.
 
@@ -362,9 +381,15 @@ class PlannerNode(Node):
             'a volatile obstacles publisher does not match the transient-local '
             'subscription; the volatile subscription receives it')
 
-    def _on_plan_service(self, request: GetPlan.Request,
-                         response: GetPlan.Response) -> GetPlan.Response:
-        """Answer ``plan``: the optimized path, empty on failure (reason on the status)."""
+    async def _on_plan_service(self, request: GetPlan.Request,
+                               response: GetPlan.Response) -> GetPlan.Response:
+        """
+        Answer ``plan``: the optimized path, empty on failure (reason on the status).
+
+        A coroutine: the plan runs on the worker thread, and the executor serves other
+        callbacks until it ends; rclpy sends the response when the coroutine returns.
+        """
+        times = AnswerTimes.start('service')
         goal = request.goal
         stamp = goal.header.stamp
         header = self._output_header(stamp)
@@ -383,16 +408,12 @@ class PlannerNode(Node):
         if problem is not None:
             self._report_refusal(code, problem, stamp, publish_paths=False, trigger='service')
             return response
-        if not start_frame and self._goals.stale(header, pose_xy(goal.pose), 'service'):
+        inputs = self._goals.inputs()
+        if not start_frame and self._goals.stale(header, pose_xy(goal.pose), inputs):
             return response
-        result = self._goals.run_plan(start, pose_xy(goal.pose))
-        if result.success:
-            response.plan = path_to_msg(result.optimized_path, header,
-                                        unit_quaternion(goal.pose.orientation))
-        notes = [self._empty_frame_note(goal.header.frame_id, 'goal'),
-                 '' if start_frame else self._goals.start_note(result)]
-        self._goals.report(result, header, start, pose_xy(goal.pose), notes, 'service',
-                           self._goals.tail('new' if result.success else 'none', source))
+        response.plan = await self._goals.call(
+            start, source, pose_xy(goal.pose), unit_quaternion(goal.pose.orientation), header,
+            self._empty_frame_note(goal.header.frame_id, 'goal'), inputs, times)
         return response
 
     # ----------------------------------------------------------------------------------
@@ -422,6 +443,14 @@ class PlannerNode(Node):
             stamp = self.get_clock().now().to_msg()
         return Header(stamp=stamp, frame_id=self.settings.frame_id)
 
+    def _on_worker_event(self) -> None:
+        """Raise here what a plan job raised on the worker thread (it failed, was counted)."""
+        errors = self._goals.worker.take_errors()
+        for error in errors[1:]:
+            self.get_logger().error(f'a plan failed: {type(error).__name__}: {error}')
+        if errors:
+            raise errors[0]
+
     def _replan(self) -> None:
         """Replan to the active goal after an obstacle or map change, if enabled."""
         self._goals.replan_if_active()
@@ -437,61 +466,13 @@ class PlannerNode(Node):
 
 def main(args: Optional[List[str]] = None) -> int:
     """
-    Run the node until SIGINT or shutdown.
+    Run the ``planner`` node until SIGINT, SIGTERM or shutdown; return the exit code.
 
-    Parameters
-    ----------
-    args : list of str, optional
-        Command-line arguments (``--ros-args ...``); ``sys.argv`` when omitted.
-
-    Returns
-    -------
-    int
-        0 after a clean shutdown (SIGINT or SIGTERM included), 1 when a parameter given at
-        start-up is invalid (one error line names it, no traceback) or the ROS arguments
-        cannot be parsed (one error line, quoting the params file line at fault).
-
+    ``args`` are the command-line arguments (``sys.argv`` when omitted); the exit codes are
+    :func:`~apf_dwa_planner.ros.startup.run_node`'s: 0 after a clean shutdown, 1 for an
+    invalid start-up parameter or unparsable ROS arguments (one error line).
     """
-    # rcl logs its own "Failed to parse global arguments" line before rclpy.init raises;
-    # keep it quiet so that a bad params file gives exactly one error line (ours). Log
-    # levels given with --ros-args --log-level are applied by init and win.
-    set_logger_level('rcl', LoggingSeverity.FATAL)
-    try:
-        # rclpy's own SIGINT handling triggers the executors' guard conditions from a thread
-        # of its own, which can race the executor's shutdown and crash the process (about 1
-        # in 100 SIGINTs here). Without it SIGINT raises KeyboardInterrupt in this thread and
-        # SIGTERM is mapped to the same; the spin loop wakes every SPIN_TIMEOUT to notice.
-        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-        signal.signal(signal.SIGTERM, signal.default_int_handler)
-    except Exception as error:  # rclpy's RCLError (a private type): bad --ros-args or file
-        line = init_error_line(error, sys.argv if args is None else args)
-        get_logger(NODE_NAME).fatal(f'cannot start: {line}')
-        return 1
-    finally:
-        if get_logger_level('rcl') == LoggingSeverity.FATAL:
-            set_logger_level('rcl', LoggingSeverity.UNSET)
-    node = None
-    try:
-        node = PlannerNode()
-        spin(node)
-    except ParameterError as error:
-        get_logger(NODE_NAME).fatal(f'invalid parameter: {error}')
-        return 1
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except Exception:
-        if rclpy.ok():
-            raise
-        # SIGINT or SIGTERM shut the context down while a callback was running (a plan, say)
-        # and its next publish failed: that is a normal shutdown, not an error.
-    finally:
-        if node is not None:
-            node.destroy_node()
-        try:
-            rclpy.try_shutdown()
-        except Exception:  # rclpy's RCLError: the SIGINT handler shut the context down
-            pass           # between try_shutdown's check and its call; it is down either way
-    return 0
+    return run_node(PlannerNode, args)
 
 
 if __name__ == '__main__':

@@ -1,23 +1,34 @@
 """
-What the ``planner`` process needs around the node: the spin loop and one-line start errors.
+What the ``planner`` process needs around the node: its life, the spin loop, start errors.
 
-:func:`spin` serves the node until shutdown and survives a failing callback;
-:func:`init_error_line` turns a failed ``rclpy.init`` into the one FATAL line the process
-prints, naming the params file line at fault (:func:`params_file_problem`).
+:func:`run_node` is the body of the ``planner`` executable (``PlannerNode``'s ``main``):
+init, the node, :func:`spin`, a clean shutdown. :func:`spin` serves the node until shutdown
+and survives a failing callback; :func:`init_error_line` turns a failed ``rclpy.init`` into
+the one FATAL line the process prints, naming the params file line at fault
+(:func:`params_file_problem`).
 """
 
 from __future__ import annotations
 
+import signal
+import sys
 import traceback
-from typing import Iterator, Optional, Sequence, Tuple
+from typing import Callable, Iterator, List, Optional, Sequence, Tuple
 
 from apf_dwa_planner.ros.parameters import coerce
+from apf_dwa_planner.ros.parameters import NODE_NAME
+from apf_dwa_planner.ros.parameters import ParameterError
 from apf_dwa_planner.ros.parameters import SPECS
 from apf_dwa_planner.ros.parameters import value_problem
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.logging import get_logger
+from rclpy.logging import get_logger_level
+from rclpy.logging import LoggingSeverity
+from rclpy.logging import set_logger_level
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 import yaml
 
 SPIN_TIMEOUT = 0.1
@@ -51,6 +62,67 @@ def spin(node: Node) -> None:
                     f'{traceback.format_exc()}')
     finally:
         executor.shutdown()
+
+
+def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None) -> int:
+    """
+    Run a node until SIGINT, SIGTERM or shutdown; the body of the ``planner`` executable.
+
+    Parameters
+    ----------
+    make_node : callable
+        Builds the node (after ``rclpy.init``); may raise :class:`ParameterError`.
+    args : list of str, optional
+        Command-line arguments (``--ros-args ...``); ``sys.argv`` when omitted.
+
+    Returns
+    -------
+    int
+        0 after a clean shutdown (SIGINT or SIGTERM included), 1 when a parameter given at
+        start-up is invalid (one error line names it, no traceback) or the ROS arguments
+        cannot be parsed (one error line, quoting the params file line at fault).
+
+    """
+    # rcl logs its own "Failed to parse global arguments" line before rclpy.init raises;
+    # keep it quiet so that a bad params file gives exactly one error line (ours). Log
+    # levels given with --ros-args --log-level are applied by init and win.
+    set_logger_level('rcl', LoggingSeverity.FATAL)
+    try:
+        # rclpy's own SIGINT handling triggers the executors' guard conditions from a thread
+        # of its own, which can race the executor's shutdown and crash the process (about 1
+        # in 100 SIGINTs here). Without it SIGINT raises KeyboardInterrupt in this thread and
+        # SIGTERM is mapped to the same; the spin loop wakes every SPIN_TIMEOUT to notice.
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        signal.signal(signal.SIGTERM, signal.default_int_handler)
+    except Exception as error:  # rclpy's RCLError (a private type): bad --ros-args or file
+        line = init_error_line(error, sys.argv if args is None else args)
+        get_logger(NODE_NAME).fatal(f'cannot start: {line}')
+        return 1
+    finally:
+        if get_logger_level('rcl') == LoggingSeverity.FATAL:
+            set_logger_level('rcl', LoggingSeverity.UNSET)
+    node = None
+    try:
+        node = make_node()
+        spin(node)
+    except ParameterError as error:
+        get_logger(NODE_NAME).fatal(f'invalid parameter: {error}')
+        return 1
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception:
+        if rclpy.ok():
+            raise
+        # SIGINT or SIGTERM shut the context down while a callback was running and its
+        # next publish failed: that is a normal shutdown, not an error.
+    finally:
+        if node is not None:
+            node.destroy_node()     # a plan in progress on the worker publishes nothing
+        try:
+            rclpy.try_shutdown()
+        except Exception:  # rclpy's RCLError: the SIGINT handler shut the context down
+            pass           # between try_shutdown's check and its call; it is down either way
+    return 0
 
 
 def init_error_line(error: Exception, args: Sequence[str]) -> str:

@@ -1,5 +1,5 @@
 """
-Paths as serialized bytes: ``nav_msgs/Path`` written and read without an object per pose.
+Messages as serialized bytes: paths written and read, maps read, without an object per item.
 
 rclpy builds a message object per ``PoseStamped`` and converts each one to C when it
 publishes (about 12 us and 7 us a pose here), and a subscriber pays about 28 us a pose to
@@ -17,10 +17,16 @@ included), its bytes and the NUL, a sequence as its ``uint32`` length and its el
 (``rclpy.serialization.deserialize_message``): the publisher uses the bytes only when that
 check holds, and falls back to message objects otherwise (see
 :class:`~apf_dwa_planner.ros.outputs.Outputs`).
+
+A map is the other large message: rclpy's deserializer holds the interpreter for about 50-90
+ms on a 4,000 x 4,000 ``nav_msgs/OccupancyGrid`` (its 16 million cells), which stalls every
+other thread of the node, the executor included. :func:`occupancy_grid` lets rclpy read
+only the header and ``info`` and takes the cells as one array.
 """
 
 from __future__ import annotations
 
+import array
 import struct
 from typing import Optional, Tuple
 
@@ -29,6 +35,7 @@ from apf_dwa_planner.ros.conversions import path_orientations
 from apf_dwa_planner.ros.conversions import path_to_msg
 from apf_dwa_planner.ros.conversions import Stamp
 from geometry_msgs.msg import Quaternion
+from nav_msgs.msg import OccupancyGrid
 from nav_msgs.msg import Path
 import numpy as np
 import numpy.typing as npt
@@ -190,6 +197,50 @@ def path_points(data: bytes) -> Tuple[Stamp, str, FloatArray]:
         msg = deserialize_message(data, Path)
         return ((int(msg.header.stamp.sec), int(msg.header.stamp.nanosec)),
                 msg.header.frame_id, path_from_msg(msg))
+
+
+GRID_INFO_BYTES = 20
+"""Bytes of ``nav_msgs/MapMetaData`` before its origin: ``map_load_time``, ``resolution``,
+``width``, ``height``."""
+
+
+def occupancy_grid(data: bytes) -> OccupancyGrid:
+    """
+    Deserialize a ``nav_msgs/OccupancyGrid``, its cells in one copy.
+
+    rclpy deserializes the header and ``info`` (the bytes before ``data``, with an empty
+    ``data``); the cells are copied into the message's ``array('b')`` at once. Bytes of any
+    other layout (big-endian CDR, a length that does not fit) are deserialized by rclpy
+    whole, so every message is read right.
+
+    Parameters
+    ----------
+    data : bytes
+        The message as a raw subscription receives it.
+
+    Returns
+    -------
+    nav_msgs.msg.OccupancyGrid
+        The message, equal to ``deserialize_message(data, OccupancyGrid)``.
+
+    """
+    try:
+        if data[:2] != ENCAPSULATION[:2]:
+            raise ValueError('not little-endian CDR')
+        _, _, offset = _read_header(data, 0)
+        offset += -offset % 4 + GRID_INFO_BYTES
+        offset += -offset % 8 + 8 * POSE_DOUBLES
+        at = len(ENCAPSULATION) + offset
+        (count,) = struct.unpack_from('<I', data, at)
+        if len(data) - (at + 4) not in range(count, count + 4):
+            raise ValueError('another layout')
+        head = deserialize_message(data[:at] + b'\x00\x00\x00\x00', OccupancyGrid)
+    except (ValueError, struct.error):
+        return deserialize_message(data, OccupancyGrid)
+    cells = array.array('b')
+    cells.frombytes(memoryview(data)[at + 4:at + 4 + count])
+    head.data = cells
+    return head
 
 
 def wire_matches(frame_id: str) -> bool:

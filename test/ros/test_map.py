@@ -215,6 +215,32 @@ def test_failures_on_a_map(make_harness, scene, start, code, words):
     assert time.perf_counter() - began < 2.0
 
 
+def test_a_small_timeout_on_a_big_map_is_a_timeout_answer(make_harness):
+    # Issue 14, part 5: every deadline is a TIMEOUT status, never a goal left unanswered.
+    scene = maps.office(0, width=60.0, height=40.0, resolution=0.04)    # 1500 x 1000 cells
+    h = make_harness(start=list(scene.start), timeout=0.001)
+    h.send_map(scene)                          # prepared by the node before the goal
+    stamp = h.send_goal(*scene.goal)           # 27 m away, round a wall: about 90 ms here
+    status = h.wait_status(stamp)
+    values = status_values(status)
+    assert values['result'] == 'TIMEOUT', status.status[0].message
+    assert status.status[0].level == DiagnosticStatus.ERROR
+    assert 'timeout = 0.001 s' in status.status[0].message
+    assert status.header.stamp == stamp and values['map'] == '1500 x 1000 cells at 0.04 m'
+    answer = h.client.answer(stamp_key(stamp)) or h.answer(stamp)
+    assert answer.raw.size == 0 and answer.optimized.size == 0
+    assert float(values['raw_length']) >= 0.0          # the length explored before it
+    for budget in (0.003, 0.01, 0.03, 0.06):           # deadlines in later phases
+        assert h.set_values(timeout=budget)[0].successful
+        stamp = h.send_goal(*scene.goal)
+        answer = h.answer(stamp)
+        assert answer.status in ('TIMEOUT', 'SUCCESS'), answer.message
+        assert answer.stamp == stamp_key(stamp)
+        if answer.status == 'TIMEOUT':
+            assert answer.raw.size == 0 and answer.optimized.size == 0
+            assert f'timeout = {budget:g} s' in answer.message, answer.message
+
+
 def test_goal_by_a_wall_is_goal_occupied(room):
     answer, _ = room.plan((2.1, 3.0))
     assert answer.status == 'GOAL_OCCUPIED', answer.message

@@ -10,6 +10,7 @@ directly; the worker is a plain thread, waited for with bounded waits.
 
 from pathlib import Path
 import threading
+import time
 
 from apf_dwa_planner.core import plan
 from apf_dwa_planner.core import PlannerConfig
@@ -264,6 +265,10 @@ def test_the_worker_prepares_refuses_and_knows_the_same_map(worker):
 def test_only_the_newest_waiting_map_is_prepared(worker):
     big = np.zeros((1500, 1500), dtype=np.int8)        # long enough to queue behind
     worker.submit(map_msg(big, 0.05, (0.0, 0.0, 0.0), 'map', (1, 0)), 1)
+    deadline = time.monotonic() + 10.0
+    while worker._pending is not None:                 # the worker has taken the big map
+        assert time.monotonic() < deadline, 'the worker never took the big map'
+        time.sleep(0.001)
     for k in range(2, 8):
         worker.submit(room_msg((k, 0), values=np.where(ROOM.values > 0, 100, k)), k)
     outcomes = []

@@ -6,17 +6,20 @@ the client reads them back with numpy. Here those bytes are deserialized by the 
 (``rclpy.serialization``) and compared field by field with the message objects that
 :func:`~apf_dwa_planner.ros.conversions.path_to_msg` builds plainly; the reader is compared
 with rclpy's deserializer on bytes rclpy serialized, also of paths the node would never
-publish (poses with headers of their own). Over ROS, a subscriber that takes message objects
+publish (poses with headers of their own). Maps read from bytes (the cells in one copy)
+equal rclpy's deserialization. Over ROS, a subscriber that takes message objects
 receives exactly the plainly built path.
 """
 
 import math
 
 from apf_dwa_planner.ros.conversions import path_from_msg
+from apf_dwa_planner.ros.map_conversions import map_msg
 from apf_dwa_planner.ros.conversions import path_to_msg
 from apf_dwa_planner.ros.conversions import stamp_key
 from apf_dwa_planner.ros.conversions import unit_quaternion
 from apf_dwa_planner.ros.qos import OUTPUT_QOS
+from apf_dwa_planner.ros.wire import occupancy_grid
 from apf_dwa_planner.ros.wire import path_bytes
 from apf_dwa_planner.ros.wire import path_points
 from apf_dwa_planner.ros.wire import wire_matches
@@ -25,6 +28,7 @@ from geometry_msgs.msg import Quaternion
 from hypothesis import given
 from hypothesis import settings
 from hypothesis import strategies as st
+from nav_msgs.msg import OccupancyGrid
 from nav_msgs.msg import Path
 import numpy as np
 import pytest
@@ -105,6 +109,18 @@ def test_path_points_reads_any_path_through_rclpy():
     np.testing.assert_array_equal(points, path_from_msg(msg))
     empty = Path(header=header('map'))
     assert path_points(serialize_message(empty))[2].shape == (0, 2)
+
+
+@pytest.mark.parametrize('frame', FRAMES)
+@pytest.mark.parametrize('shape', [(1, 1), (3, 5), (7, 7), (200, 240)])
+def test_a_map_read_from_bytes_equals_rclpys(frame, shape):
+    values = np.random.default_rng(shape[0]).integers(-1, 101, size=shape).astype(np.int8)
+    data = serialize_message(map_msg(values, 0.05, (1.5, -2.0, 0.3), frame, (12, 34)))
+    got = occupancy_grid(data)
+    assert got == deserialize_message(data, OccupancyGrid)
+    assert got.data.tobytes() == values.tobytes()
+    with pytest.raises(Exception, match='deserialize'):     # cut short: rclpy's own error
+        occupancy_grid(data[:-1])
 
 
 def test_the_middleware_reads_the_bytes():
