@@ -17,7 +17,9 @@ the test tooling's simulation, runs in this process on the project's client):
   different, while goals come every 0.25 s; the node runs in ``bench/timed_planner.py``,
   which times every callback. Figures: goal -> ``optimized_path`` latency over the goals
   answered (p95 <= 100 ms; the previous map is in use while the next is prepared), the
-  longest callback (<= 50 ms).
+  longest callback (<= 50 ms); beside them the latency less each goal's own
+  ``planning_time_ms`` (what the node adds to the core's plan: waiting behind a plan in
+  progress, messages, transport).
 * **Path stability**: the same missions on fully known, static maps (the robot still
   follows the path, the node replans every period). Figure: the share of replans whose
   published path goes another way round than the rest of the previous one
@@ -50,7 +52,9 @@ from apf_dwa_planner.core import PlannerConfig
 from apf_dwa_planner.core.grid import OccupancyMap
 from apf_dwa_planner.ros.client import PlannerClient
 from apf_dwa_planner.ros.client import PlannerProcess
+from apf_dwa_planner.ros.plan_worker import HANDOVER_S
 from apf_dwa_planner.ros.replanning import way_changed
+from apf_dwa_planner.ros.status import status_values
 from apf_dwa_planner.tools import maps
 from apf_dwa_planner.tools.grid_reference import shortest_on_map
 from apf_dwa_planner.tools.grid_reference import square_clearance
@@ -238,16 +242,21 @@ def streaming(quick: bool, seed: int, folder: Path) -> Dict[str, Any]:
                 pass
             answers = [client.answer(s) for s in sent]
             arrivals = {s: client.arrival(s, 'optimized_path') for s in sent}
+            own = {s: client.statuses_for(s, 'goal') for s in sent}   # each goal's answer
         code, output = proc.stop()
     line = next((ln for ln in output.splitlines() if ln.startswith('CALLBACKS ')), None)
     callbacks = json.loads(line[len('CALLBACKS '):]) if line else {}
     latency = [1e3 * (arrivals[s] - t) for s, t in sent.items() if arrivals[s] is not None]
+    # Beside the plan: the latency less the goal's own planning_time_ms (the wait behind a
+    # plan in progress, the transport and the node's messages).
+    beside = [1e3 * (arrivals[s] - t) - float(status_values(own[s][0])['planning_time_ms'])
+              for s, t in sent.items() if arrivals[s] is not None and own[s]]
     planning = [float(a.values['planning_time_ms']) for a in answers if a is not None]
     on_maps = {a.values.get('map_stamp') for a in answers if a is not None}
     return {'size': size, 'goals': len(sent), 'answered': len(latency),
             'maps_published': len(published), 'maps_used': len(on_maps),
             'latency_ms': stats(latency), 'planning_ms': stats(planning),
-            'calm_latency_ms': stats(calm),
+            'calm_latency_ms': stats(calm), 'beside_planning_ms': stats(beside),
             'callbacks': callbacks, 'exit_code': code,
             'successes': sum(1 for a in answers if a is not None and a.success)}
 
@@ -312,13 +321,19 @@ def summary_lines(res: Dict[str, Any]) -> List[str]:
                      f'{fmt(stream["planning_ms"]["median"], 1)} ms, p95 '
                      f'{fmt(stream["planning_ms"]["p95"], 1)} ms; longest callbacks: '
                      + ', '.join(f'{t:.1f} ms {n}' for t, n in longest[:3]))
+        beside = stream.get('beside_planning_ms', {})
+        lines.append(f'  goal -> path less the goal\'s own planning_time_ms (waiting for a plan '
+                     f'in progress, transport, messages): median '
+                     f'{fmt(beside.get("median", math.nan), 1)} ms, p95 '
+                     f'{fmt(beside.get("p95", math.nan), 1)} ms')
         calm = stream.get('calm_latency_ms', {})
         lines.append(f'  the same goals on the same map with no map in preparation: goal -> '
                      f'path median {fmt(calm.get("median", math.nan), 1)} ms, p95 '
                      f'{fmt(calm.get("p95", math.nan), 1)} ms')
         kinds = stream.get('callbacks', {}).get('by_kind', {})
-        lines.append('  longest callback of each kind (a goal, a replan or a plan service call '
-                     'plans inside its callback; the map is prepared off the executor): '
+        lines.append(f'  longest callback of each kind (plans run on the node\'s planning '
+                     f'thread, a callback waits for its plan up to {1e3 * HANDOVER_S:g} ms; '
+                     f'maps are prepared off the executor too): '
                      + ', '.join(f'{n} {t:.1f} ms' for n, t in kinds.items()))
     return lines
 

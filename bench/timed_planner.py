@@ -6,8 +6,11 @@ its executor by hand: each ready callback (``wait_for_ready_callbacks``, then th
 which takes the message and runs the callback) is timed with :func:`time.perf_counter`. On
 SIGINT it prints one line ``CALLBACKS {json}``: the number of callbacks, the longest ones
 (milliseconds, kind and topic or service), the median and the p99, the longest of each kind
-and topic, then exits 0. The node's
-own work off the executor (the map worker thread) is not a callback and is not counted.
+and topic, then one line ``TIMINGS {json}``: the node's marks of each answer
+(:class:`apf_dwa_planner.ros.timings.AnswerTimes`, ns of the system clock, for
+``bench/ros_roundtrip.py``'s split) and the plan jobs that raised; then exits 0. The node's
+own work off the executor (the map worker and the plan worker threads) is not a callback and
+is not counted; the callbacks that hand its results back are.
 
 Run ``python bench/timed_planner.py --ros-args -p name:=value ...``.
 """
@@ -73,6 +76,10 @@ def main() -> int:
         'median_ms': float(np.median(values)), 'p99_ms': float(np.percentile(values, 99)),
         'longest': [[round(t, 3), name] for t, name in longest],
         'by_kind': {name: round(t, 3) for name, t in sorted(by_kind.items())}}), flush=True)
+    # (getattr: a node of an older revision, measured for a before/after, has no marks)
+    print('TIMINGS ' + json.dumps({
+        'answers': [t.as_dict() for t in getattr(node, 'timings', ())],
+        'plan_failures': getattr(node, 'plan_failures', 0)}), flush=True)
     return 0
 
 
