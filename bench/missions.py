@@ -322,7 +322,7 @@ def summary_lines(res: Dict[str, Any]) -> List[str]:
                      f'{fmt(stream["planning_ms"]["p95"], 1)} ms; longest callbacks: '
                      + ', '.join(f'{t:.1f} ms {n}' for t, n in longest[:3]))
         beside = stream.get('beside_planning_ms', {})
-        lines.append(f'  goal -> path less the goal\'s own planning_time_ms (waiting for a plan '
+        lines.append(f"  goal -> path less the goal's own planning_time_ms (waiting for a plan "
                      f'in progress, transport, messages): median '
                      f'{fmt(beside.get("median", math.nan), 1)} ms, p95 '
                      f'{fmt(beside.get("p95", math.nan), 1)} ms')
@@ -331,7 +331,7 @@ def summary_lines(res: Dict[str, Any]) -> List[str]:
                      f'path median {fmt(calm.get("median", math.nan), 1)} ms, p95 '
                      f'{fmt(calm.get("p95", math.nan), 1)} ms')
         kinds = stream.get('callbacks', {}).get('by_kind', {})
-        lines.append(f'  longest callback of each kind (plans run on the node\'s planning '
+        lines.append(f"  longest callback of each kind (plans run on the node's planning "
                      f'thread, a callback waits for its plan up to {1e3 * HANDOVER_S:g} ms; '
                      f'maps are prepared off the executor too): '
                      + ', '.join(f'{n} {t:.1f} ms' for n, t in kinds.items()))

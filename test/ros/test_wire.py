@@ -14,10 +14,10 @@ receives exactly the plainly built path.
 import math
 
 from apf_dwa_planner.ros.conversions import path_from_msg
-from apf_dwa_planner.ros.map_conversions import map_msg
 from apf_dwa_planner.ros.conversions import path_to_msg
 from apf_dwa_planner.ros.conversions import stamp_key
 from apf_dwa_planner.ros.conversions import unit_quaternion
+from apf_dwa_planner.ros.map_conversions import map_msg
 from apf_dwa_planner.ros.qos import OUTPUT_QOS
 from apf_dwa_planner.ros.wire import occupancy_grid
 from apf_dwa_planner.ros.wire import path_bytes
