@@ -19,8 +19,10 @@ the jobs one at a time, so that no callback waits for a plan, whatever it costs.
 * **Waking the node.** After each job the worker calls ``wake`` (a guard condition's
   ``trigger``, which is thread-safe), so that the executor serves what the job finished.
 
-The core is pure numpy and reads only the job's inputs; its long loops hold the GIL for
-at most the interpreter's switch interval at a time, so the executor keeps being served.
+The core is Python and numpy and reads only the job's inputs; the interpreter switches
+between its threads while a plan runs (every 5 ms by default, and whenever numpy releases
+the GIL), so the executor keeps being served, each callback a few ms slower than on an idle
+node.
 """
 
 from __future__ import annotations
