@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import cmath
 import math
-from typing import Callable, Dict, List, Optional, Sequence, Tuple
+from typing import Callable, cast, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 import numpy.typing as npt
@@ -46,7 +46,12 @@ Cut = Tuple[float, int, int]
 
 class DiscIndex:
     """
-    The inflated discs in buckets of a square grid, for the discs near a segment.
+    The inflated discs in buckets of a square grid, for the discs near a polyline.
+
+    The buckets are squares of side twice the largest radius. The discs are sorted by
+    bucket, buckets by column and then by row (discs by index within a bucket), so the discs
+    of a box of buckets are one slice of that order per column of buckets, found by
+    bisection.
 
     Parameters
     ----------
@@ -66,35 +71,42 @@ class DiscIndex:
         self.radii = radii
         self.reach = float(radii.max()) if len(radii) else 0.0
         self.all = np.arange(len(radii))
-        self.buckets: Dict[Tuple[int, int], npt.NDArray[np.intp]] = {}
         self.size = max(2.0 * self.reach, 1e-9)
-        if len(radii) > self.SMALL:
+        self.bucketed = len(radii) > self.SMALL
+        if self.bucketed:
             keys = np.floor(np.stack([centres.real, centres.imag]) / self.size).astype(np.int64)
-            order = np.lexsort(keys[::-1])
-            keys = keys[:, order]
-            cuts = np.flatnonzero(np.any(np.diff(keys, axis=1) != 0, axis=0)) + 1
-            for part in np.split(order, cuts):
-                first = part[0]
-                self.buckets[(int(np.floor(centres[first].real / self.size)),
-                              int(np.floor(centres[first].imag / self.size)))] = part
+            self.low = (int(keys[0].min()), int(keys[1].min()))
+            self.rows = int(keys[1].max()) - self.low[1] + 1      # buckets in a column
+            flat = (keys[0] - self.low[0]) * self.rows + (keys[1] - self.low[1])
+            self.order = np.argsort(flat, kind='stable')
+            self.keys = flat[self.order]
+            self.columns = np.unique(keys[0] - self.low[0])
 
     def near(self, points: Sequence[complex]) -> npt.NDArray[np.intp]:
         """Return the indices of the discs that may touch the bounding box of ``points``."""
-        if not self.buckets:
+        if not self.bucketed:
             return self.all
         size, reach = self.size, self.reach
-        x0 = math.floor((min(p.real for p in points) - reach) / size)
-        x1 = math.floor((max(p.real for p in points) + reach) / size)
-        y0 = math.floor((min(p.imag for p in points) - reach) / size)
-        y1 = math.floor((max(p.imag for p in points) + reach) / size)
-        if (x1 - x0 + 1) * (y1 - y0 + 1) > len(self.buckets):
-            found = [part for (x, y), part in self.buckets.items()
-                     if x0 <= x <= x1 and y0 <= y <= y1]
+        x0 = math.floor((min(p.real for p in points) - reach) / size) - self.low[0]
+        x1 = math.floor((max(p.real for p in points) + reach) / size) - self.low[0]
+        y0 = max(math.floor((min(p.imag for p in points) - reach) / size) - self.low[1], 0)
+        y1 = min(math.floor((max(p.imag for p in points) + reach) / size) - self.low[1],
+                 self.rows - 1)
+        if y0 > y1:
+            return self.all[:0]
+        if x1 - x0 + 1 <= len(self.columns):
+            columns = np.arange(max(x0, 0), x1 + 1)
         else:
-            found = [self.buckets[key] for key in
-                     ((x, y) for x in range(x0, x1 + 1) for y in range(y0, y1 + 1))
-                     if key in self.buckets]
-        return np.concatenate(found) if found else self.all[:0]
+            columns = self.columns[(self.columns >= x0) & (self.columns <= x1)]
+        begin = np.searchsorted(self.keys, columns * self.rows + y0, 'left')
+        end = np.searchsorted(self.keys, columns * self.rows + y1, 'right')
+        counts = end - begin
+        total = int(counts.sum())
+        if total == 0:
+            return self.all[:0]
+        # The slices order[begin[k]:end[k]], one after the other.
+        shift = np.repeat(begin - (np.cumsum(counts) - counts), counts)
+        return self.order[np.arange(total) + shift]
 
     def deepest(self, points: Sequence[complex], skip: Tuple[int, ...]
                 ) -> Optional[Tuple[float, int]]:
@@ -112,11 +124,7 @@ class DiscIndex:
         near = self.near(points)
         if len(near) == 0:
             return None
-        centres = self.centres[near]
-        gap = np.full(len(near), np.inf)
-        for a, b in zip(points, points[1:]):
-            np.minimum(gap, _distances(a, b, centres), out=gap)
-        depth = self.radii[near] - gap - 1e-12
+        depth = self.radii[near] - _polyline_distances(points, self.centres[near]) - 1e-12
         for index in skip:
             depth[near == index] = -1.0
         k = int(np.argmax(depth))
@@ -172,12 +180,22 @@ def _turn(incoming: complex, outgoing: complex) -> float:
 def _distances(a: complex, b: complex, centres: npt.NDArray[np.complex128]
                ) -> npt.NDArray[np.float64]:
     """Distance in m from every centre to the segment ``a -> b``."""
-    delta = b - a
+    return _polyline_distances((a, b), centres)
+
+
+def _polyline_distances(points: Sequence[complex], centres: npt.NDArray[np.complex128]
+                        ) -> npt.NDArray[np.float64]:
+    """Distance in m from every centre to the polyline through ``points`` (all pieces at once)."""
+    vertices = np.array(points, dtype=np.complex128)
+    a = vertices[:-1, None]
+    delta = vertices[1:] - vertices[:-1]
     length2 = delta.real * delta.real + delta.imag * delta.imag
-    if length2 == 0.0:
-        return np.abs(centres - a)
-    t = np.clip(((centres - a) * delta.conjugate()).real / length2, 0.0, 1.0)
-    return np.abs(centres - (a + t * delta))
+    # A piece of length 0 is its point: t = 0 there.
+    along = ((centres[None, :] - a) * delta.conjugate()[:, None]).real \
+        / np.where(length2 == 0.0, 1.0, length2)[:, None]
+    t = np.clip(along, 0.0, 1.0)
+    return cast(npt.NDArray[np.float64],
+                np.abs(centres[None, :] - (a + t * delta[:, None])).min(axis=0))
 
 
 def _disc(index: DiscIndex, i: int, sense: int) -> Anchor:
