@@ -14,13 +14,16 @@ within ``skin`` of the last :meth:`Field.update`; array answers consider every o
 
 from __future__ import annotations
 
-from typing import List, Optional, Protocol, runtime_checkable, Tuple, Union
+from typing import List, Optional, Protocol, runtime_checkable, Tuple, TYPE_CHECKING, Union
 
 from apf_dwa_planner.core.geometry import as_obstacles
 from apf_dwa_planner.core.geometry import BoolArray
 from apf_dwa_planner.core.geometry import ComplexArray
 from apf_dwa_planner.core.geometry import FloatArray
 import numpy.typing as npt
+
+if TYPE_CHECKING:  # grid.py does not import this module; only the type is named
+    from apf_dwa_planner.core.grid import Memo
 
 Arc = Tuple[float, float]
 """An open arc of blocked directions: (centre angle, half-width), in rad."""
@@ -39,11 +42,15 @@ class Shortcuts(Protocol):
         The rectangle half-width in m.
     listed : list of (complex, float)
         The obstacles (centres and radii in m) that :meth:`keep_near` listed.
+    chains : bool
+        Whether the obstacles come as chains of many small discs (a map's cells), which the
+        taut pull wraps by their contacts (:func:`~apf_dwa_planner.core.taut.taut_path`).
 
     """
 
     margin: float
     listed: List[Tuple[complex, float]]
+    chains: bool
 
     def fan(self, anchor: complex, targets: ComplexArray) -> BoolArray:
         """Which shortcuts ``anchor -> targets[k]`` pass the rectangle test (eqs. 7-14)."""
@@ -124,6 +131,14 @@ class Field(Protocol):
 
     def shortcut_tester(self, margin: float) -> Shortcuts:
         """Return the shortening's questions for these obstacles and ``margin``."""
+
+    def memo(self) -> Optional['Memo']:
+        """
+        Return the store of what plans derive from these obstacles, or ``None``.
+
+        A prepared map's store (:attr:`~apf_dwa_planner.core.grid.PreparedMap.memo`) when
+        the obstacles are that map alone; ``None`` when they are made for one plan.
+        """
 
 
 def as_field(obstacles: Union[Field, npt.ArrayLike]) -> Field:

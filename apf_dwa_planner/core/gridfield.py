@@ -18,17 +18,16 @@ from apf_dwa_planner.core.forces import repulsive_magnitude
 from apf_dwa_planner.core.forces import repulsive_potential_term
 from apf_dwa_planner.core.geometry import BoolArray
 from apf_dwa_planner.core.geometry import ComplexArray
-from apf_dwa_planner.core.geometry import fan_clear
 from apf_dwa_planner.core.geometry import FloatArray
+from apf_dwa_planner.core.grid import Memo
 from apf_dwa_planner.core.grid import PreparedMap
+from apf_dwa_planner.core.mapexact import exact_clearance
+from apf_dwa_planner.core.mapexact import segments_exact
 from apf_dwa_planner.core.obstacles import disc_arcs_pair
 from apf_dwa_planner.core.obstacles import DiscField
 from apf_dwa_planner.core.obstacles import DiscShortcuts
 import numpy as np
 import numpy.typing as npt
-
-TILE_CELLS = 16
-"""Side in cells of the tiles in which exact clearances of many points are computed."""
 
 REPULSION_DEPTH = 0.25
 """Depth, in cells, of a drawn edge's nearest occupied centre inside the edge (calibrated)."""
@@ -69,6 +68,7 @@ class GridField:
         self._rho_shift = self.disc_radius - REPULSION_DEPTH * grid.resolution
         self.circles = DiscField(circles, reach, skin)
         self.obstacles = circles            # the circles; the map is ``grid``
+        self._memo = prepared.memo if len(circles) == 0 else None
         self._occupied = prepared.occupied
         self._boundary = prepared.boundary
         self._distance = prepared.distance
@@ -297,6 +297,10 @@ class GridField:
             upper[out] = np.minimum(upper[out], value)
         return lower.astype(np.float64), upper
 
+    def memo(self) -> Optional[Memo]:
+        """Return the prepared map's store, or ``None`` when circles are planned besides it."""
+        return self._memo
+
     def extent(self) -> Optional[Tuple[float, float, float, float]]:
         """World-frame bounding box of the map (and the circles) in m."""
         box = self.grid.extent()
@@ -367,8 +371,8 @@ class GridField:
         1-Lipschitz along it), blocked when a sample's upper bound (its exact distance to
         one disc) is below the margin. Samples ``margin`` apart (at least a cell) come first,
         then a cell apart for the segments left open. What is still open is tested exactly
-        (:func:`~apf_dwa_planner.core.geometry.fan_clear`) against the discs near its weak
-        samples, the only ones that can come within the margin of it.
+        (:func:`~apf_dwa_planner.core.mapexact.segments_exact`) against the discs near its
+        weak samples, the only ones that can come within the margin of it.
         """
         clear = np.zeros(len(starts), dtype=bool)
         open_ = np.arange(len(starts))
@@ -379,16 +383,18 @@ class GridField:
             blocked = np.minimum.reduceat(upper, first) < margin
             clear[open_[sure]] = True
             keep = ~(sure | blocked)
-            open_, first, counts, gaps = open_[keep], first[keep], counts[keep], gaps[keep]
+            open_ = open_[keep]
             if len(open_) == 0:
                 return clear
-        for k, at, count, gap in zip(open_.tolist(), first.tolist(), counts.tolist(),
-                                     gaps.tolist()):
-            part = slice(at, at + count)
-            weak = samples[part][lower[part] - 0.5 * gap < margin]
-            centres, radii = self.discs_in_box(weak, margin + gap)
-            clear[k] = bool(fan_clear(complex(starts[k]), np.array([ends[k]]), centres, radii,
-                                      margin)[0])
+        # The weak samples of the segments still open, by their place among them.
+        owner = np.repeat(np.arange(len(counts)), counts)
+        weak = np.flatnonzero((lower - 0.5 * gaps[owner] < margin) & keep[owner])
+        segment = (np.cumsum(keep) - 1)[owner[weak]]
+        rows, cols, _ = self._cells(samples[weak])
+        reach = (margin + 0.5 * spacing + self.disc_radius) / self.h + math.sqrt(0.5)
+        clear[open_] = segments_exact(starts[open_], ends[open_], segment, rows, cols, reach,
+                                      self._boundary, self.h, self.disc_radius, margin,
+                                      self._to_world, self._origin)
         return clear
 
     def global_clearance(self, points: FloatArray) -> FloatArray:
@@ -399,22 +405,11 @@ class GridField:
         out = lower.copy()
         need = np.flatnonzero(lower < self.safety_reach)
         if len(need):
-            # Exact where the bound does not settle it: per tile of TILE_CELLS cells, against
-            # the discs of the tile's box grown by the farthest upper bound in it.
-            m = (z[need] - self._origin) * self._to_map
-            tile = TILE_CELLS * self.h
-            keys = np.floor(m.real / tile) * 1e9 + np.floor(m.imag / tile)
-            _, group = np.unique(keys, return_inverse=True)
-            for g in range(int(group.max()) + 1):
-                members = need[group == g]
-                near = z[members]
-                bound = upper[members]
-                centres, _ = self.discs_in_box(near, max(float(bound.max()), 0.0) + self.h)
-                if len(centres):
-                    gap = (np.abs(near[:, None] - centres[None, :]).min(axis=1)
-                           - self.disc_radius)
-                    bound = np.minimum(bound, gap)
-                out[members] = bound
+            # Exact where the bound does not settle it.
+            rows, cols, _ = self._cells(z[need])
+            out[need] = exact_clearance(z[need], rows, cols, upper[need], self._boundary,
+                                        self.h, self.disc_radius, self._to_world,
+                                        self._origin)
         return np.minimum(out, self.circles.global_clearance(pts))
 
     def segments_clear(self, start: FloatArray, end: FloatArray, margin: float) -> BoolArray:
@@ -470,8 +465,10 @@ class GridShortcuts(DiscShortcuts):
 
     Fans are certified by the distance field where they can be and tested against the
     cells' discs in their bounding box otherwise; the taut pull lists the discs round its
-    path as for circles.
+    path as for circles, their cells as chains of discs.
     """
+
+    chains = True
 
     def __init__(self, field: GridField, margin: float) -> None:
         super().__init__(field.obstacles, margin)

@@ -12,7 +12,9 @@ straight-line distance:
   :mod:`~apf_dwa_planner.core.fallback` (cells of one ``step_size``, every segment between
   neighbours keeping ``safety_margin``), the distance to the goal along the map, NF1 of
   Latombe's book, by a wavefront from the cells that see the goal; its metric is octagonal
-  (0.87 to 1 times the Euclidean length). Built once per plan, at the first local minimum.
+  (0.87 to 1 times the Euclidean length). The grid's cells and their flags are built at
+  the first local minimum and kept with a prepared map for the later plans on it
+  (:func:`~apf_dwa_planner.core.cells.memo_grid`); the wavefront is the plan's own.
 * *Cut back from dead ends.* Where an APF run reached its local minimum after going more
   than :data:`DETOUR` m up the navigation function from its best point (into a dead end, a
   room off the way), the run is cut back to that point: the raw path keeps no visit to a
@@ -47,11 +49,12 @@ from apf_dwa_planner.core.apf import ApfWalker
 from apf_dwa_planner.core.apf import Run
 from apf_dwa_planner.core.apf import Stop
 from apf_dwa_planner.core.boundary import BoundaryEscape
-from apf_dwa_planner.core.fallback import cell_path
-from apf_dwa_planner.core.fallback import connected
+from apf_dwa_planner.core.cells import cell_path
+from apf_dwa_planner.core.cells import connected
+from apf_dwa_planner.core.cells import Flood
+from apf_dwa_planner.core.cells import Grid
+from apf_dwa_planner.core.cells import memo_grid
 from apf_dwa_planner.core.fallback import entry_cells
-from apf_dwa_planner.core.fallback import Flood
-from apf_dwa_planner.core.fallback import Grid
 from apf_dwa_planner.core.fallback import grid_box
 from apf_dwa_planner.core.field import Box
 from apf_dwa_planner.core.geometry import ComplexArray
@@ -186,8 +189,7 @@ class NavigationEscape:
         return entry_cells(grid, p, self.field, self.margin, self.bounds)
 
     def _build(self, cell: float) -> Navigation:
-        grid = Grid(self._box(), cell, self.field.grid_clearance, self.margin,
-                    self.path.check_time)
+        grid = memo_grid(self.field, self._box(), cell, self.margin, self.path.check_time)
         targets = self._entry_cells(grid, self.goal)
         return Navigation(grid, targets, self.path.check_time)
 

@@ -348,6 +348,10 @@ class DiscField:
         """Return the shortening's tester for these circles."""
         return DiscShortcuts(self.obstacles, margin)
 
+    def memo(self) -> None:
+        """Return ``None``: circles are made for one plan, nothing derived is kept."""
+        return None
+
     def extent(self) -> Optional[Tuple[float, float, float, float]]:
         """Bounding box ``(xmin, ymin, xmax, ymax)`` of the obstacles in m, or ``None``."""
         if len(self.obstacles) == 0:
@@ -378,6 +382,8 @@ class DiscField:
 
 class DiscShortcuts:
     """The circles as the shortening queries them: shortcut fans and single segments."""
+
+    chains = False
 
     def __init__(self, obstacles: FloatArray, margin: float) -> None:
         obstacles = np.asarray(obstacles, dtype=np.float64).reshape(-1, 3)

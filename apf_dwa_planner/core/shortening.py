@@ -329,7 +329,8 @@ def shorten_path(path: FloatArray, obstacles: Obstacles, safety_margin: float,
     _check(deadline)
     vertices = (seed[:, 0] + 1j * seed[:, 1]).tolist()
     discs.keep_near(vertices, safety_margin)
-    taut = taut_path(vertices, discs.listed, safety_margin, lambda: _check(deadline))
+    taut = taut_path(vertices, discs.listed, safety_margin, lambda: _check(deadline),
+                     discs.chains)
     _check(deadline)
     if taut is None:
         return seed

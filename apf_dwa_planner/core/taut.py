@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import cmath
 import math
-from typing import Callable, cast, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 import numpy.typing as npt
@@ -34,6 +34,9 @@ CLEARANCE_SLACK = 1e-7
 
 MAX_ROUNDS = 200
 """Largest number of repairs (a disc added or dropped) before giving up."""
+
+TURN_TIE = 1e-9
+"""Turns in rad closer than this are equal (discs in line) when a chain's contact is chosen."""
 
 Anchor = Tuple[complex, float, int, int]
 """A point the string passes: (centre, inflated radius, sense, disc index); a point has
@@ -108,10 +111,10 @@ class DiscIndex:
         shift = np.repeat(begin - (np.cumsum(counts) - counts), counts)
         return self.order[np.arange(total) + shift]
 
-    def deepest(self, points: Sequence[complex], skip: Tuple[int, ...]
-                ) -> Optional[Tuple[float, int]]:
+    def cuts(self, points: Sequence[complex], skip: Tuple[int, ...]
+             ) -> Tuple[npt.NDArray[np.intp], npt.NDArray[np.float64]]:
         """
-        Return the depth (m) and index of the disc that cuts a polyline deepest, or None.
+        Return the discs that cut a polyline and their depths (m), in the order of :meth:`near`.
 
         Parameters
         ----------
@@ -122,13 +125,49 @@ class DiscIndex:
 
         """
         near = self.near(points)
-        if len(near) == 0:
-            return None
         depth = self.radii[near] - _polyline_distances(points, self.centres[near]) - 1e-12
         for index in skip:
             depth[near == index] = -1.0
+        cut = depth > 0.0
+        return near[cut], depth[cut]
+
+    def deepest(self, points: Sequence[complex], skip: Tuple[int, ...]
+                ) -> Optional[Tuple[float, int]]:
+        """Return the depth (m) and index of the disc that cuts a polyline deepest, or None."""
+        discs, depth = self.cuts(points, skip)
+        if len(discs) == 0:
+            return None
         k = int(np.argmax(depth))
-        return (float(depth[k]), int(near[k])) if depth[k] > 0.0 else None
+        return float(depth[k]), int(discs[k])
+
+
+def _tangent_turns(start: Anchor, centres: npt.NDArray[np.complex128],
+                   radii: npt.NDArray[np.float64], sense: int, ahead: complex
+                   ) -> npt.NDArray[np.float64]:
+    """
+    How far the tangent from ``start`` to each disc (in ``sense``) turns away from ``ahead``.
+
+    The turn is counted positive away from the discs (clockwise for discs on the left,
+    ``sense`` +1); ``-inf`` where no such tangent exists. As :func:`tangent`, for many discs.
+    """
+    ca, ra, sa, _ = start
+    offset = centres - ca
+    dist = np.abs(offset)
+    k = sense * radii - sa * ra
+    with np.errstate(divide='ignore', invalid='ignore'):
+        beta = np.arccos(np.clip(k / dist, -1.0, 1.0))
+    base = np.angle(offset)
+    out = np.full(len(centres), -np.inf)
+    unit = ahead / abs(ahead) if ahead != 0 else 1.0 + 0j
+    done = ~((dist > np.abs(k)) & (dist > 0.0))
+    for sign in (1.0, -1.0):
+        n = np.exp(1j * (base + sign * beta))
+        u = -1j * n
+        forward = (((centres - sense * radii * n) - (ca - sa * ra * n)) * u.conjugate()).real
+        take = ~done & (forward >= 0.0)
+        out[take] = -sense * np.angle(u[take] * unit.conjugate())
+        done |= take
+    return out
 
 
 def tangent(a: Anchor, b: Anchor) -> Optional[Tuple[complex, complex]]:
@@ -177,15 +216,9 @@ def _turn(incoming: complex, outgoing: complex) -> float:
     return cmath.phase(outgoing * incoming.conjugate())
 
 
-def _distances(a: complex, b: complex, centres: npt.NDArray[np.complex128]
-               ) -> npt.NDArray[np.float64]:
-    """Distance in m from every centre to the segment ``a -> b``."""
-    return _polyline_distances((a, b), centres)
-
-
-def _polyline_distances(points: Sequence[complex], centres: npt.NDArray[np.complex128]
-                        ) -> npt.NDArray[np.float64]:
-    """Distance in m from every centre to the polyline through ``points`` (all pieces at once)."""
+def _piece_distances(points: Sequence[complex], centres: npt.NDArray[np.complex128]
+                     ) -> npt.NDArray[np.float64]:
+    """Distance in m from every centre to every piece of the polyline, shape (pieces, D)."""
     vertices = np.array(points, dtype=np.complex128)
     a = vertices[:-1, None]
     delta = vertices[1:] - vertices[:-1]
@@ -194,8 +227,15 @@ def _polyline_distances(points: Sequence[complex], centres: npt.NDArray[np.compl
     along = ((centres[None, :] - a) * delta.conjugate()[:, None]).real \
         / np.where(length2 == 0.0, 1.0, length2)[:, None]
     t = np.clip(along, 0.0, 1.0)
-    return cast(npt.NDArray[np.float64],
-                np.abs(centres[None, :] - (a + t * delta[:, None])).min(axis=0))
+    distances: npt.NDArray[np.float64] = np.abs(centres[None, :] - (a + t * delta[:, None]))
+    return distances
+
+
+def _polyline_distances(points: Sequence[complex], centres: npt.NDArray[np.complex128]
+                        ) -> npt.NDArray[np.float64]:
+    """Distance in m from every centre to the polyline through ``points`` (all pieces at once)."""
+    distances: npt.NDArray[np.float64] = _piece_distances(points, centres).min(axis=0)
+    return distances
 
 
 def _disc(index: DiscIndex, i: int, sense: int) -> Anchor:
@@ -222,14 +262,53 @@ def _seed_anchors(vertices: Sequence[complex], index: DiscIndex) -> List[Anchor]
     return anchors
 
 
-def _seed_side(vertices: Sequence[complex], centre: complex) -> int:
-    """Sense in which the seed polyline passes ``centre``: +1 when it lies on its left."""
-    best, side = math.inf, 1
-    for a, b in zip(vertices, vertices[1:]):
-        gap = float(_distances(a, b, np.array([centre]))[0])
-        if gap < best:
-            best, side = gap, 1 if ((centre - a) * (b - a).conjugate()).imag > 0.0 else -1
-    return side
+def _seed_sides(vertices: Sequence[complex], centres: npt.NDArray[np.complex128]
+                ) -> npt.NDArray[np.int64]:
+    """Sense in which the seed polyline passes each centre: +1 where it lies on its left."""
+    nearest = np.argmin(_piece_distances(vertices, centres), axis=0)   # first of the nearest
+    points = np.array(vertices, dtype=np.complex128)
+    delta = points[1:] - points[:-1]
+    cross = ((centres - points[:-1][nearest]) * delta[nearest].conjugate()).imag
+    return np.where(cross > 0.0, 1, -1)
+
+
+def _wrap(anchors: List[Anchor], k: int, a: complex, b: complex, index: DiscIndex,
+          vertices: Sequence[complex]) -> Optional[Tuple[float, int, int]]:
+    """
+    Return the disc to wrap where the tangent ``a -> b`` of anchors ``k, k + 1`` is cut.
+
+    For chains of discs: the disc, its sense and the depth of the deepest cut in m
+    (``None`` when nothing cuts).
+
+    Each cutting disc takes the sense that :func:`taut_path` gives a disc on a tangent (the
+    seed's side, or an overlapping neighbour's). Among the discs of the deepest's sense, the
+    one whose tangent from anchor ``k`` turns farthest from ``a -> b`` is wrapped (of discs
+    in line, turning alike within :data:`TURN_TIE`, the farthest from the anchor): on a
+    chain (a map's cells along a wall) the one the string pulled from that anchor touches
+    last, where the deepest one's neighbours would each cut the next tangent in turn and
+    the string would creep along the chain a cell a round.
+    """
+    start, end = anchors[k], anchors[k + 1]
+    discs, depth = index.cuts((a, b), (start[3], end[3]))
+    if len(discs) == 0:
+        return None
+    centres, radii = index.centres[discs], index.radii[discs]
+    senses = _seed_sides(vertices, centres)
+    for neighbour in (end, start):                 # the first that overlaps decides
+        if neighbour[2]:
+            senses = np.where(np.abs(neighbour[0] - centres) < neighbour[1] + radii,
+                              neighbour[2], senses)
+    deepest = int(np.argmax(depth))
+    sense = int(senses[deepest])
+    pick = np.flatnonzero(senses == sense)
+    turns = _tangent_turns(start, centres[pick], radii[pick], sense, b - a)
+    top = float(turns.max())
+    if not np.isfinite(top):
+        return float(depth[deepest]), int(discs[deepest]), sense
+    # Discs in line (a straight wall) turn alike: the string leaves the line at its far end.
+    ties = np.flatnonzero(turns >= top - TURN_TIE)
+    best = ties[int(np.argmax(np.abs(centres[pick[ties]] - start[0])))]
+    return float(depth[deepest]), int(discs[pick[best]]), sense
 
 
 def _legs(anchors: List[Anchor]) -> Optional[List[Tuple[complex, complex]]]:
@@ -256,8 +335,8 @@ def _arc(anchor: Anchor, arrive: complex, leave: complex) -> List[complex]:
 
 
 def taut_path(vertices: Sequence[complex], discs: Sequence[Tuple[complex, float]],
-              margin: float, deadline: Optional[Callable[[], None]] = None
-              ) -> Optional[List[complex]]:
+              margin: float, deadline: Optional[Callable[[], None]] = None,
+              chains: bool = False) -> Optional[List[complex]]:
     """
     Pull a clear polyline tight round the discs it bends round (see the module docstring).
 
@@ -278,6 +357,11 @@ def taut_path(vertices: Sequence[complex], discs: Sequence[Tuple[complex, float]
         ``safety_margin`` in m.
     deadline : callable, optional
         Called every round; raises to stop.
+    chains : bool
+        The discs form chains (the cells of a map): a tangent that is cut wraps the disc
+        that :func:`_wrap` picks rather than the deepest, so that the string
+        reaches its contact on a chain in one round instead of creeping along it a cell a
+        round. The result is the same taut string where both settle.
 
     Returns
     -------
@@ -297,7 +381,7 @@ def taut_path(vertices: Sequence[complex], discs: Sequence[Tuple[complex, float]
     radii += np.clip(room, 0.0, CLEARANCE_SLACK)
     index = DiscIndex(centres, radii)
     anchors = _seed_anchors(vertices, index)
-    tested: Dict[Tuple[Tuple[int, int], ...], Optional[Tuple[float, int]]] = {}
+    tested: Dict[Tuple[Tuple[int, int], ...], Optional[Tuple[Any, ...]]] = {}
     for _ in range(MAX_ROUNDS):
         if deadline is not None:
             deadline()
@@ -311,7 +395,7 @@ def taut_path(vertices: Sequence[complex], discs: Sequence[Tuple[complex, float]
             for k in reversed(slack):
                 del anchors[k]
             continue
-        cut = _deepest_cut(anchors, legs, index, tested)
+        cut = _deepest_cut(anchors, legs, index, tested, vertices if chains else ())
         if cut is None:
             out = [vertices[0]]
             for k in range(1, len(anchors) - 1):
@@ -320,7 +404,7 @@ def taut_path(vertices: Sequence[complex], discs: Sequence[Tuple[complex, float]
             return out
         position, disc, sense = cut
         if sense == 0:
-            sense = _seed_side(vertices, complex(centres[disc]))
+            sense = int(_seed_sides(vertices, centres[disc:disc + 1])[0])
             for neighbour in (anchors[position - 1], anchors[position]):
                 if neighbour[2] and abs(neighbour[0] - centres[disc]) < (
                         neighbour[1] + radii[disc]):
@@ -332,13 +416,14 @@ def taut_path(vertices: Sequence[complex], discs: Sequence[Tuple[complex, float]
 
 def _deepest_cut(anchors: List[Anchor], legs: List[Tuple[complex, complex]],
                  index: DiscIndex,
-                 tested: Dict[Tuple[Tuple[int, int], ...], Optional[Tuple[float, int]]]
-                 ) -> Optional[Tuple[int, int, int]]:
+                 tested: Dict[Tuple[Tuple[int, int], ...], Optional[Tuple[Any, ...]]],
+                 vertices: Sequence[complex] = ()) -> Optional[Tuple[int, int, int]]:
     """
     Return the disc that cuts a tangent or an arc deepest: (position, disc index, sense).
 
     The sense is 0 for a tangent (to be decided by the caller) and the arc's for an arc;
-    ``None`` when nothing is cut.
+    ``None`` when nothing is cut. Given the seed's ``vertices`` (chains of discs), the disc
+    of a tangent and its sense are those of :func:`_wrap` (its depth that of the deepest).
     """
     best: Optional[Tuple[float, int, int, int]] = None
     keys = [(a[3], a[2]) for a in anchors]
@@ -346,10 +431,11 @@ def _deepest_cut(anchors: List[Anchor], legs: List[Tuple[complex, complex]],
     for k, (a, b) in enumerate(legs):
         key = (keys[k], keys[k + 1])
         if key not in tested:
-            tested[key] = index.deepest((a, b), (anchors[k][3], anchors[k + 1][3]))
+            tested[key] = (_wrap(anchors, k, a, b, index, vertices) if vertices
+                           else index.deepest((a, b), (anchors[k][3], anchors[k + 1][3])))
         hit = tested[key]
         if hit is not None and (best is None or hit[0] > best[0]):
-            best = (hit[0], k + 1, hit[1], 0)
+            best = (hit[0], k + 1, hit[1], hit[2] if len(hit) > 2 else 0)
     for k in range(1, len(anchors) - 1):
         key = (keys[k - 1], keys[k], keys[k + 1])
         arrive, leave = legs[k - 1][1], legs[k][0]

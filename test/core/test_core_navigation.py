@@ -12,8 +12,8 @@ import math
 from apf_dwa_planner.core import plan
 from apf_dwa_planner.core import PlannerConfig
 from apf_dwa_planner.core import PlanStatus
-from apf_dwa_planner.core.fallback import Flood
-from apf_dwa_planner.core.fallback import wavefront
+from apf_dwa_planner.core.cells import Flood
+from apf_dwa_planner.core.cells import wavefront
 from apf_dwa_planner.core.grid import OccupancyMap
 from apf_dwa_planner.core.grid import PreparedMap
 import apf_dwa_planner.core.navigation as navigation

@@ -1,0 +1,345 @@
+"""
+Grids of cells over the obstacles, and breadth-first waves over their cells.
+
+:class:`Grid` lays cells of one size over a box and flags every centre by its clearance:
+*optimistic* where a path that keeps the margin may pass (the centre's clearance at least
+``safety_margin - cell / sqrt(2)``), *conservative* where every point of the cell keeps the
+margin (at least ``safety_margin + cell / sqrt(2)``). :class:`Flood` grows waves over free
+cells (8-connected, or octagonal), :func:`connected` asks whether two cells are joined and
+:func:`cell_path` walks down the waves. The grid check behind every "no path" verdict
+(:mod:`~apf_dwa_planner.core.fallback`) and the navigation function of the escape on a map
+(:mod:`~apf_dwa_planner.core.navigation`) are built from them.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable, cast, List, Optional, Tuple
+
+from apf_dwa_planner.core.field import Box
+from apf_dwa_planner.core.field import Field
+from apf_dwa_planner.core.geometry import BoolArray
+from apf_dwa_planner.core.geometry import FloatArray
+import numpy as np
+import numpy.typing as npt
+
+MAX_CELLS = 1_000_000
+"""Largest number of grid cells; a larger world gets coarser cells."""
+
+BAND_CELLS = 40_000
+"""Cells whose clearance is computed at once, between two looks at the clock."""
+
+ClearanceFn = Callable[[FloatArray, FloatArray, float], Tuple[FloatArray, FloatArray]]
+"""``f(xs, ys, cap)``: lower and upper bounds of the clearance in m at the grid points (xs
+along columns, ys along rows), shape (len(ys), len(xs)), values above ``cap`` possibly
+reported as ``cap`` (:meth:`~apf_dwa_planner.core.field.Field.grid_clearance`)."""
+
+_NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
+
+
+class Grid:
+    """
+    Cell centres over a box, with the clearance of every centre.
+
+    Parameters
+    ----------
+    box : tuple of float
+        ``(xmin, ymin, xmax, ymax)`` in m.
+    cell : float
+        Wanted cell side in m (coarsened to keep at most :data:`MAX_CELLS`).
+    clearance : callable
+        See :data:`ClearanceFn`.
+    margin : float
+        Safety margin in m.
+    deadline : callable, optional
+        Called between bands of :data:`BAND_CELLS` cells; raises to stop.
+
+    """
+
+    def __init__(self, box: Tuple[float, float, float, float], cell: float,
+                 clearance: ClearanceFn, margin: float,
+                 deadline: Optional[Callable[[], None]] = None) -> None:
+        xmin, ymin, xmax, ymax = box
+        width, height = xmax - xmin, ymax - ymin
+        cell = max(cell, math.sqrt(max(width, cell) * max(height, cell) / MAX_CELLS))
+        # Centres spread evenly over the box, the outer ones on its border, at most ``cell``
+        # apart.
+        self.cols = int(math.ceil(width / cell)) + 1
+        self.rows = int(math.ceil(height / cell)) + 1
+        self.xs = np.linspace(xmin, xmax, self.cols)
+        self.ys = np.linspace(ymin, ymax, self.rows)
+        self.cell = max(width / max(self.cols - 1, 1), height / max(self.rows - 1, 1), 1e-12)
+        reach = self.cell * math.sqrt(0.5)
+        self.optimistic: BoolArray = np.zeros((self.rows, self.cols), dtype=bool)
+        self.conservative: BoolArray = np.zeros((self.rows, self.cols), dtype=bool)
+        band = max(1, BAND_CELLS // self.cols)
+        for r0 in range(0, self.rows, band):
+            if deadline is not None:
+                deadline()
+            lower, upper = clearance(self.xs, self.ys[r0:r0 + band], margin + 2.0 * reach)
+            self.optimistic[r0:r0 + band] = upper >= margin - reach
+            self.conservative[r0:r0 + band] = lower >= margin + reach
+
+    def index(self, p: complex) -> Tuple[int, int]:
+        """Row and column of the centre closest to ``p``."""
+        col = int(np.clip(np.searchsorted(self.xs, p.real), 1, self.cols - 1)) \
+            if self.cols > 1 else 0
+        row = int(np.clip(np.searchsorted(self.ys, p.imag), 1, self.rows - 1)) \
+            if self.rows > 1 else 0
+        if self.cols > 1 and abs(self.xs[col - 1] - p.real) <= abs(self.xs[col] - p.real):
+            col -= 1
+        if self.rows > 1 and abs(self.ys[row - 1] - p.imag) <= abs(self.ys[row] - p.imag):
+            row -= 1
+        return row, col
+
+    def centre(self, row: int, col: int) -> complex:
+        """Return the centre of a cell as ``x + 1j * y``."""
+        return complex(self.xs[col], self.ys[row])
+
+    def indices(self, points: npt.NDArray[np.complex128]
+                ) -> Tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]:
+        """Rows and columns of the centres closest to many points (clipped to the grid)."""
+        def nearest(values: FloatArray, axis: FloatArray) -> npt.NDArray[np.intp]:
+            if len(axis) == 1:
+                return np.zeros(len(values), dtype=np.intp)
+            spacing = (axis[-1] - axis[0]) / (len(axis) - 1)
+            return np.clip(np.rint((values - axis[0]) / spacing), 0,
+                           len(axis) - 1).astype(np.intp)
+        return nearest(points.imag, self.ys), nearest(points.real, self.xs)
+
+
+def memo_grid(field: Field, box: Box, cell: float, margin: float,
+              deadline: Optional[Callable[[], None]] = None) -> Grid:
+    """
+    Return the :class:`Grid` of ``field`` over ``box``, built once per prepared map.
+
+    A grid depends on its box, cell and margin and on the obstacles alone, so the grids of
+    a map without circles besides are kept in its store (:meth:`Field.memo`) and later
+    plans on the map take them from there; the others are built for the plan.
+
+    Parameters
+    ----------
+    field : Field
+        The obstacles.
+    box, cell, margin, deadline
+        As for :class:`Grid`.
+
+    Returns
+    -------
+    Grid
+
+    """
+    store = field.memo()
+    key = ('grid', tuple(box), cell, margin)
+    if store is not None:
+        found = store.get(key)
+        if found is not None:
+            return cast(Grid, found)
+    grid = Grid(box, cell, field.grid_clearance, margin, deadline)
+    if store is not None:
+        store.put(key, grid)
+    return grid
+
+
+def _steps(free: BoolArray) -> npt.NDArray[np.intp]:
+    """Flat-index offsets of the 8 neighbours in a grid framed by one blocked cell."""
+    cols = free.shape[1]
+    return np.array([dr * cols + dc for dr, dc in _NEIGHBOURS], dtype=np.intp)
+
+
+def _framed(free: BoolArray) -> BoolArray:
+    """``free`` with a frame of blocked cells, so that neighbour offsets never wrap."""
+    out = np.zeros((free.shape[0] + 2, free.shape[1] + 2), dtype=bool)
+    out[1:-1, 1:-1] = free
+    return out
+
+
+def _flat(cells: List[Tuple[int, int]], cols: int) -> npt.NDArray[np.intp]:
+    """Flat indices in the framed grid of (row, col) cells of the plain one."""
+    return np.array([(r + 1) * (cols + 2) + (c + 1) for r, c in cells], dtype=np.intp)
+
+
+def _distinct(cells: npt.NDArray[np.intp], stamp: npt.NDArray[np.intp]
+              ) -> npt.NDArray[np.intp]:
+    """
+    Return ``cells`` without repeats, in linear time (no sort).
+
+    ``stamp`` is scratch space of the grid's size: every occurrence writes its position
+    into its cell's entry, one of the writes to each entry stays, and the one occurrence
+    that finds its own position there is kept (whichever write stayed).
+    """
+    order = np.arange(len(cells))
+    stamp[cells] = order
+    return cells[stamp[cells] == order]
+
+
+class Flood:
+    """
+    Breadth-first waves over ``free`` cells from ``sources``, grown on demand.
+
+    The flood keeps its frontier as cell indices, so its work grows with the cells it
+    reaches, not with the grid, and it can be grown further later. With ``octagonal`` every
+    second wave moves along the rows and columns only: the wave count then follows the
+    octagonal metric, 0.87 to 1 times the Euclidean distance in cells (a diagonal of k cells
+    takes 4k/3 waves), instead of the chessboard metric of plain 8-connected waves (0.71 to
+    1 times).
+
+    Parameters
+    ----------
+    free : ndarray of bool, shape (R, C)
+        Cells that may be entered.
+    sources : list of (int, int)
+        Start cells (entered whether free or not), wave 0.
+    octagonal : bool
+        Alternate 8- and 4-connected waves (the first wave is 8-connected).
+
+    """
+
+    def __init__(self, free: BoolArray, sources: List[Tuple[int, int]],
+                 octagonal: bool = False) -> None:
+        self.rows, self.cols = free.shape
+        framed = _framed(free)
+        self._steps = _steps(framed)
+        self._straight = self._steps[[1, 3, 4, 6]] if octagonal else self._steps
+        self._allowed = framed.reshape(-1)
+        self._dist = np.full(framed.size, -1, dtype=np.int32)
+        self._stamp = np.zeros(framed.size, dtype=np.intp)
+        self._frontier = np.unique(_flat(sources, self.cols))
+        self._dist[self._frontier] = 0
+        self.wave = 0
+
+    @property
+    def waves(self) -> npt.NDArray[np.int32]:
+        """Waves at every cell, shape (R, C); -1 where not reached (yet)."""
+        return self._dist.reshape(self.rows + 2, self.cols + 2)[1:-1, 1:-1]
+
+    @property
+    def exhausted(self) -> bool:
+        """Whether every cell that the sources can reach has been reached."""
+        return len(self._frontier) == 0
+
+    def flat(self, rows: npt.NDArray[np.intp], cols: npt.NDArray[np.intp]
+             ) -> npt.NDArray[np.int32]:
+        """Waves at cells given by rows and columns (-1 where not reached)."""
+        return self._dist[(rows + 1) * (self.cols + 2) + cols + 1]
+
+    def grow(self, targets: Optional[List[Tuple[int, int]]] = None,
+             until: Optional[int] = None,
+             deadline: Optional[Callable[[], None]] = None) -> None:
+        """
+        Grow until a target is reached, wave ``until`` is done, or nothing is left.
+
+        ``deadline`` is called every 16 waves and raises to stop.
+        """
+        goal = _flat(targets, self.cols) if targets else None
+        dist, allowed, stamp = self._dist, self._allowed, self._stamp
+        frontier = self._frontier
+        while len(frontier):
+            if goal is not None and (dist[goal] >= 0).any():
+                break
+            if until is not None and self.wave >= until:
+                break
+            self.wave += 1
+            if deadline is not None and self.wave % 16 == 0:
+                deadline()
+            moves = self._straight if self.wave % 2 == 0 else self._steps
+            ahead = (frontier[:, None] + moves[None, :]).reshape(-1)
+            frontier = _distinct(ahead[allowed[ahead] & (dist[ahead] < 0)], stamp)
+            dist[frontier] = self.wave
+            self._frontier = frontier
+
+
+def wavefront(free: BoolArray, sources: List[Tuple[int, int]],
+              targets: Optional[List[Tuple[int, int]]] = None,
+              deadline: Optional[Callable[[], None]] = None,
+              octagonal: bool = False) -> npt.NDArray[np.int32]:
+    """
+    Breadth-first waves from ``sources`` over ``free`` cells (a whole :class:`Flood`).
+
+    Parameters
+    ----------
+    free : ndarray of bool, shape (R, C)
+        Cells that may be entered.
+    sources : list of (int, int)
+        Start cells (entered whether free or not).
+    targets : list of (int, int), optional
+        Stop as soon as one of these cells is reached.
+    deadline : callable, optional
+        Called every few waves; raises to stop the search.
+    octagonal : bool
+        See :class:`Flood`.
+
+    Returns
+    -------
+    ndarray of int32, shape (R, C)
+        Waves from the nearest source; -1 where not reached.
+
+    """
+    flood = Flood(free, sources, octagonal)
+    flood.grow(targets, deadline=deadline)
+    return flood.waves
+
+
+def connected(free: BoolArray, a: Tuple[int, int], b: Tuple[int, int],
+              deadline: Optional[Callable[[], None]] = None) -> bool:
+    """
+    Whether cells ``a`` and ``b`` are joined by 8-connected ``free`` cells.
+
+    Both are flooded a wave at a time, each from its own side, until the floods meet or one
+    of them has nowhere left to go: a goal in a closed room is settled as soon as the room
+    is full, however large the rest of the map.
+
+    Parameters
+    ----------
+    free : ndarray of bool, shape (R, C)
+        Cells that may be entered.
+    a, b : (int, int)
+        The two cells (entered whether free or not).
+    deadline : callable, optional
+        Called every few waves; raises to stop the search.
+
+    Returns
+    -------
+    bool
+
+    """
+    rows, cols = free.shape
+    grid = _framed(free).reshape(-1)
+    steps = _steps(_framed(free))
+    side = np.zeros(grid.size, dtype=np.int8)             # 1: reached from a, 2: from b
+    stamp = np.zeros(grid.size, dtype=np.intp)
+    fronts = [np.unique(_flat([a], cols)), np.unique(_flat([b], cols))]
+    side[fronts[0]] = 1
+    if side[fronts[1][0]] == 1:
+        return True
+    side[fronts[1]] = 2
+    wave = 0
+    while len(fronts[0]) and len(fronts[1]):
+        wave += 1
+        if deadline is not None and wave % 16 == 0:
+            deadline()
+        k = 0 if len(fronts[0]) <= len(fronts[1]) else 1   # grow the smaller flood
+        mine, other = k + 1, 2 - k
+        ahead = (fronts[k][:, None] + steps[None, :]).reshape(-1)
+        ahead = ahead[grid[ahead]]
+        if (side[ahead] == other).any():
+            return True
+        fronts[k] = _distinct(ahead[side[ahead] == 0], stamp)
+        side[fronts[k]] = mine
+    return False
+
+
+def cell_path(dist: npt.NDArray[np.int32], target: Tuple[int, int]) -> List[Tuple[int, int]]:
+    """Cells from a source to ``target`` down the wavefront distances (target last)."""
+    rows, cols = dist.shape
+    path = [target]
+    row, col = target
+    while dist[row, col] > 0:
+        here = dist[row, col]
+        for dr, dc in _NEIGHBOURS:
+            r, c = row + dr, col + dc
+            if 0 <= r < rows and 0 <= c < cols and dist[r, c] == here - 1:
+                row, col = r, c
+                break
+        path.append((row, col))
+    return path[::-1]
