@@ -143,6 +143,10 @@ class BoundaryEscape:
         """Return ``'bug2'`` once plain Bug2 has taken over, else empty."""
         return 'bug2' if self.bug else ''
 
+    def arrived(self) -> bool:
+        """Return ``False``: the raw path stays what the walk did."""
+        return False
+
     def escape(self, record: EscapeRecord) -> Optional[Run]:
         """Run steps 1-4 of the escape, then the Bug2 fallback if it comes to that."""
         walker, path = self.walker, self.path

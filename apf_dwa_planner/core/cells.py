@@ -37,9 +37,18 @@ reported as ``cap`` (:meth:`~apf_dwa_planner.core.field.Field.grid_clearance`)."
 _NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
 
 
+FIRM = 1e-5
+"""Clearance in m beyond the margin that every point of a *firm* cell keeps."""
+
+
 class Grid:
     """
     Cell centres over a box, with the clearance of every centre.
+
+    Every centre is flagged *optimistic* (a path that keeps the margin may pass it),
+    *conservative* (every point of its cell keeps the margin) and *firm* (every point of its
+    cell keeps the margin by :data:`FIRM` more, so that a segment over firm cells passes the
+    rectangle test with a micrometre to spare: :meth:`sight`).
 
     Parameters
     ----------
@@ -72,6 +81,10 @@ class Grid:
         reach = self.cell * math.sqrt(0.5)
         self.optimistic: BoolArray = np.zeros((self.rows, self.cols), dtype=bool)
         self.conservative: BoolArray = np.zeros((self.rows, self.cols), dtype=bool)
+        self.firm: BoolArray = np.zeros((self.rows, self.cols), dtype=bool)
+        self._flags: Optional[bytes] = None
+        self._dx = (xmax - xmin) / (self.cols - 1) if self.cols > 1 else 1.0
+        self._dy = (ymax - ymin) / (self.rows - 1) if self.rows > 1 else 1.0
         band = max(1, BAND_CELLS // self.cols)
         for r0 in range(0, self.rows, band):
             if deadline is not None:
@@ -79,6 +92,7 @@ class Grid:
             lower, upper = clearance(self.xs, self.ys[r0:r0 + band], margin + 2.0 * reach)
             self.optimistic[r0:r0 + band] = upper >= margin - reach
             self.conservative[r0:r0 + band] = lower >= margin + reach
+            self.firm[r0:r0 + band] = lower >= margin + reach + FIRM
 
     def index(self, p: complex) -> Tuple[int, int]:
         """Row and column of the centre closest to ``p``."""
@@ -106,6 +120,121 @@ class Grid:
             return np.clip(np.rint((values - axis[0]) / spacing), 0,
                            len(axis) - 1).astype(np.intp)
         return nearest(points.imag, self.ys), nearest(points.real, self.xs)
+
+    def sight(self, a: complex, b: complex) -> int:
+        """
+        Line of sight over the cells: whether ``a -> b`` keeps the margin, as far as they tell.
+
+        The cells of a centre are the rectangles of the lattice round it (every point of
+        one lies within ``cell / sqrt(2)`` of its centre); the segment's cells are visited
+        in order, crossing one line of the lattice at a time (a crossing through a corner of
+        four cells goes straight to the diagonal one: the other two share only that point
+        with the segment). A point outside the grid lies in no cell.
+
+        Parameters
+        ----------
+        a, b : complex
+            The segment's ends in m.
+
+        Returns
+        -------
+        int
+            ``1`` when every cell on the way is firm: every point of the segment keeps the
+            grid's margin by :data:`FIRM` more. ``-1`` when one is not optimistic (or the
+            segment leaves the grid): a point of it comes closer than the margin to an
+            obstacle, so it fails the rectangle test if its ends keep the margin. ``0``
+            when the cells cannot tell.
+
+        """
+        if self._flags is None:
+            # 2: firm, 1: optimistic only, 0: neither (a firm cell is optimistic).
+            self._flags = (self.firm.astype(np.uint8) + self.optimistic).tobytes()
+        flags, cols, rows = self._flags, self.cols, self.rows
+        u0, v0 = (a.real - self.xs[0]) / self._dx, (a.imag - self.ys[0]) / self._dy
+        u1, v1 = (b.real - self.xs[0]) / self._dx, (b.imag - self.ys[0]) / self._dy
+        col, row = math.floor(u0 + 0.5), math.floor(v0 + 0.5)
+        last_col, last_row = math.floor(u1 + 0.5), math.floor(v1 + 0.5)
+        if not (0 <= col < cols and 0 <= row < rows and 0 <= last_col < cols
+                and 0 <= last_row < rows):
+            return -1
+        worst = min(flags[row * cols + col], flags[last_row * cols + last_col])
+        if worst == 0:
+            return -1
+        du, dv = u1 - u0, v1 - v0
+        step_c, step_r = (1 if du > 0 else -1), (1 if dv > 0 else -1)
+        # Parameter along the segment of the next line between columns (rows), and between
+        # consecutive ones.
+        next_c = (col + 0.5 * step_c - u0) / du if du else math.inf
+        next_r = (row + 0.5 * step_r - v0) / dv if dv else math.inf
+        gap_c = abs(1.0 / du) if du else math.inf
+        gap_r = abs(1.0 / dv) if dv else math.inf
+        remaining = abs(last_col - col) + abs(last_row - row)
+        while remaining > 0:
+            if next_c < next_r:
+                col += step_c
+                next_c += gap_c
+                remaining -= 1
+            elif next_r < next_c:
+                row += step_r
+                next_r += gap_r
+                remaining -= 1
+            else:
+                col, row = col + step_c, row + step_r
+                next_c, next_r = next_c + gap_c, next_r + gap_r
+                remaining -= 2
+            if not (0 <= col < cols and 0 <= row < rows):
+                return -1
+            flag = flags[row * cols + col]
+            if flag < worst:
+                if flag == 0:
+                    return -1
+                worst = flag
+        return 1 if worst == 2 else 0
+
+    def encloses(self, loop: npt.NDArray[np.complex128]) -> bool:
+        """
+        Whether a cell that is not optimistic has its centre inside a closed polygon.
+
+        Inside by the even-odd rule: a centre is inside when a ray from it towards ``-x``
+        crosses the polygon's edges an odd number of times (an edge counts for the rows in
+        ``[min(y), max(y))`` of its ends). When the polygon is made of two paths that keep
+        the margin, such a cell is near an obstacle that lies inside too (the paths cannot
+        cross what keeps it within the margin): the two go different ways round it.
+
+        Parameters
+        ----------
+        loop : ndarray of complex, shape (K,)
+            The polygon's vertices in m (closed from the last back to the first).
+
+        Returns
+        -------
+        bool
+
+        """
+        if len(loop) < 3:
+            return False
+        a = loop
+        b = np.roll(loop, -1)
+        y0, y1 = np.minimum(a.imag, b.imag), np.maximum(a.imag, b.imag)
+        # Rows whose centre line y = ys[r] each edge crosses: y0 <= ys[r] < y1.
+        r0 = np.searchsorted(self.ys, y0, 'left')
+        r1 = np.searchsorted(self.ys, y1, 'left')
+        count = r1 - r0
+        edge = np.repeat(np.arange(len(a)), count)
+        row = r0[edge] + (np.arange(len(edge)) - np.repeat(np.cumsum(count) - count, count))
+        if len(row) == 0:
+            return False
+        ya, yb = a.imag[edge], b.imag[edge]
+        x = a.real[edge] + (self.ys[row] - ya) * (b.real[edge] - a.real[edge]) / (yb - ya)
+        col = np.searchsorted(self.xs, x, 'right')        # first centre right of the crossing
+        low_r, high_r = int(row.min()), int(row.max()) + 1
+        low_c, high_c = int(col.min()), min(int(col.max()), self.cols)
+        if high_c <= low_c:
+            return False
+        flips = np.zeros((high_r - low_r, high_c - low_c + 1), dtype=np.int32)
+        np.add.at(flips, (row - low_r, np.minimum(col, high_c) - low_c), 1)
+        inside = (np.cumsum(flips, axis=1)[:, :-1] & 1).astype(bool)
+        return bool((inside & ~self.optimistic[low_r:high_r, low_c:high_c]).any())
 
 
 def memo_grid(field: Field, box: Box, cell: float, margin: float,
@@ -201,11 +330,12 @@ class Flood:
         framed = _framed(free)
         self._steps = _steps(framed)
         self._straight = self._steps[[1, 3, 4, 6]] if octagonal else self._steps
-        self._allowed = framed.reshape(-1)
+        self._open = framed.reshape(-1)             # free and not reached yet
         self._dist = np.full(framed.size, -1, dtype=np.int32)
         self._stamp = np.zeros(framed.size, dtype=np.intp)
         self._frontier = np.unique(_flat(sources, self.cols))
         self._dist[self._frontier] = 0
+        self._open[self._frontier] = False
         self.wave = 0
 
     @property
@@ -232,7 +362,7 @@ class Flood:
         ``deadline`` is called every 16 waves and raises to stop.
         """
         goal = _flat(targets, self.cols) if targets else None
-        dist, allowed, stamp = self._dist, self._allowed, self._stamp
+        dist, unseen, stamp = self._dist, self._open, self._stamp
         frontier = self._frontier
         while len(frontier):
             if goal is not None and (dist[goal] >= 0).any():
@@ -243,8 +373,9 @@ class Flood:
             if deadline is not None and self.wave % 16 == 0:
                 deadline()
             moves = self._straight if self.wave % 2 == 0 else self._steps
-            ahead = (frontier[:, None] + moves[None, :]).reshape(-1)
-            frontier = _distinct(ahead[allowed[ahead] & (dist[ahead] < 0)], stamp)
+            ahead = (frontier[:, None] + moves).ravel()
+            frontier = _distinct(ahead[unseen[ahead]], stamp)
+            unseen[frontier] = False
             dist[frontier] = self.wave
             self._frontier = frontier
 

@@ -11,7 +11,7 @@ tests) is described in :mod:`~apf_dwa_planner.core.grid`.
 from __future__ import annotations
 
 import math
-from typing import List, Optional, Tuple
+from typing import cast, List, Optional, Tuple
 
 from apf_dwa_planner.core.field import Arc
 from apf_dwa_planner.core.forces import repulsive_magnitude
@@ -51,16 +51,21 @@ class GridField:
     safety_reach : float
         Surface distance in m within which the discs of the map's cells are listed for the
         exact tests of steps and arcs (the follower's look-ahead plus the margin).
+    step_reach : float, optional
+        Clearance in m below which :meth:`probe` is exact (``safety_reach`` when omitted).
+        The walk compares a step's clearance with the margin plus a step only, so beyond
+        that the bound of the distance transform serves it as well as the exact value.
 
     """
 
     def __init__(self, prepared: PreparedMap, reach: float, skin: float, circles: FloatArray,
-                 safety_reach: float) -> None:
+                 safety_reach: float, step_reach: Optional[float] = None) -> None:
         grid = prepared.grid
         self.grid = grid
         self.reach = reach
         self.skin = skin
         self.safety_reach = safety_reach
+        self.step_reach = safety_reach if step_reach is None else min(step_reach, safety_reach)
         self.h = grid.resolution
         self.disc_radius = grid.resolution * math.sqrt(0.5)
         # rho of the repulsion: the distance to the nearest occupied centre less a quarter
@@ -72,6 +77,7 @@ class GridField:
         self._occupied = prepared.occupied
         self._boundary = prepared.boundary
         self._distance = prepared.distance
+        self._distance_flat = prepared.distance.reshape(-1)
         self._rounding = prepared.rounding
         self._nearest_row = prepared.nearest_row
         self._nearest_col = prepared.nearest_col
@@ -211,12 +217,17 @@ class GridField:
         return self.probe(q, k_rep, inv_rho_0)[1]
 
     def probe(self, p: complex, k_rep: float, inv_rho_0: float) -> Tuple[float, complex]:
-        """Clearance of ``p`` (as :meth:`clearance`) and the repulsive force there."""
+        """
+        Clearance of ``p`` and the repulsive force there.
+
+        The clearance is exact where it is below ``step_reach``, else a lower bound (at
+        least ``step_reach``).
+        """
         lower, upper, towards = self._map_clearance(p)
         rho = upper + self._rho_shift
         force = -repulsive_magnitude(rho, k_rep, inv_rho_0) * towards if towards else 0j
         circles, circle_force = self.circles.probe(p, k_rep, inv_rho_0)
-        value = lower if lower >= self.safety_reach else self._exact_map_clearance(p, upper)
+        value = lower if lower >= self.step_reach else self._exact_map_clearance(p, upper)
         return min(value, circles, self.reach), force + circle_force
 
     def repulsive_potential(self, q: complex, k_rep: float, inv_rho_0: float) -> float:
@@ -342,50 +353,70 @@ class GridField:
                    + self._origin)
         return centres, np.full(len(centres), self.disc_radius)
 
-    def _samples(self, starts: ComplexArray, ends: ComplexArray, spacing: float
-                 ) -> Tuple[ComplexArray, FloatArray, FloatArray, npt.NDArray[np.intp],
-                            npt.NDArray[np.intp], FloatArray]:
+    def _spread(self, starts: ComplexArray, ends: ComplexArray, spacing: float
+                ) -> Tuple[ComplexArray, npt.NDArray[np.intp], npt.NDArray[np.intp],
+                           FloatArray]:
         """
         Sample segments at most ``spacing`` apart, both ends included.
 
-        Returns the samples, their lower and upper clearance bounds (m), the index of each
-        segment's first sample, its number of samples, and its actual spacing (m).
+        Returns the samples (m), the index of each segment's first sample, its number of
+        samples and its actual spacing (m).
         """
         lengths = np.abs(ends - starts)
         counts = np.ceil(lengths / spacing).astype(np.intp) + 1
         first = np.cumsum(counts) - counts
         owner = np.repeat(np.arange(len(starts)), counts)
-        offsets = np.arange(len(owner)) - np.repeat(first, counts)
-        share = offsets / np.repeat(counts - 1, counts).clip(min=1)
+        share = (np.arange(len(owner)) - first[owner]) / np.maximum(counts - 1, 1)[owner]
         samples = starts[owner] + (ends - starts)[owner] * share
-        lower, upper = self.clearance_bounds(samples)
-        return samples, lower, upper, first, counts, lengths / np.maximum(counts - 1, 1)
+        return samples, first, counts, lengths / np.maximum(counts - 1, 1)
+
+    def _cell_values(self, samples: ComplexArray) -> FloatArray:
+        """Return the distance transform at the framed cell of each sample (0 off the map)."""
+        m = (samples - self._origin) * self._to_map
+        rows, cols = self._occupied.shape
+        col = np.clip(np.floor(m.real / self.h), -1, cols - 2).astype(np.intp) + 1
+        row = np.clip(np.floor(m.imag / self.h), -1, rows - 2).astype(np.intp) + 1
+        return cast(FloatArray, self._distance_flat[row * cols + col])
 
     def segments_clear_map(self, starts: ComplexArray, ends: ComplexArray, margin: float
                            ) -> BoolArray:
         """
         Run the rectangle test of every segment against the map's discs (not the circles).
 
-        The distance field settles most segments on samples: a segment is clear when every
-        sample's lower bound is at least the margin plus half the spacing (the clearance is
-        1-Lipschitz along it), blocked when a sample's upper bound (its exact distance to
-        one disc) is below the margin. Samples ``margin`` apart (at least a cell) come first,
-        then a cell apart for the segments left open. What is still open is tested exactly
-        (:func:`~apf_dwa_planner.core.mapexact.segments_exact`) against the discs near its
-        weak samples, the only ones that can come within the margin of it.
+        The distance field settles most segments on samples, the clearance being
+        1-Lipschitz along a segment: first on samples ``margin`` apart (at least a cell),
+        each judged by the distance transform at its cell alone (a sample keeps at least
+        that less half a cell's diagonal and the disc radius; no point of its cell comes
+        closer than that plus half the diagonal, less the radius); then, for the segments
+        left open, on samples a cell apart with the bounds of :meth:`clearance_bounds`. A
+        segment is clear when every sample keeps the margin plus half the spacing, blocked
+        when a sample comes closer than the margin to a disc. What is still open is tested
+        exactly (:func:`~apf_dwa_planner.core.mapexact.segments_exact`) against the discs
+        near its weak samples, the only ones that can come within the margin of it.
         """
         clear = np.zeros(len(starts), dtype=bool)
         open_ = np.arange(len(starts))
-        for spacing in ((max(margin, self.h), self.h) if margin > self.h else (self.h,)):
-            samples, lower, upper, first, counts, gaps = self._samples(
-                starts[open_], ends[open_], spacing)
-            sure = np.minimum.reduceat(lower, first) - 0.5 * gaps >= margin
-            blocked = np.minimum.reduceat(upper, first) < margin
-            clear[open_[sure]] = True
-            keep = ~(sure | blocked)
-            open_ = open_[keep]
+        if margin > self.h:
+            spacing = margin
+            samples, first, counts, _ = self._spread(starts, ends, spacing)
+            value = self._cell_values(samples)
+            low = np.minimum.reduceat(value, first)
+            reach = self.h * math.sqrt(0.5)
+            clear = low >= margin + 0.5 * spacing + reach + self.disc_radius + self._rounding
+            blocked = low < margin + self.disc_radius - reach
+            open_ = np.flatnonzero(~(clear | blocked))
             if len(open_) == 0:
                 return clear
+        spacing = self.h
+        samples, first, counts, gaps = self._spread(starts[open_], ends[open_], spacing)
+        lower, upper = self.clearance_bounds(samples)
+        sure = np.minimum.reduceat(lower, first) - 0.5 * gaps >= margin
+        blocked = np.minimum.reduceat(upper, first) < margin
+        clear[open_[sure]] = True
+        keep = ~(sure | blocked)
+        open_ = open_[keep]
+        if len(open_) == 0:
+            return clear
         # The weak samples of the segments still open, by their place among them.
         owner = np.repeat(np.arange(len(counts)), counts)
         weak = np.flatnonzero((lower - 0.5 * gaps[owner] < margin) & keep[owner])

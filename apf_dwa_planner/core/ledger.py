@@ -122,6 +122,11 @@ class RawPath:
         if d < self.best:
             self.best = d
 
+    def length_after(self, index: int) -> float:
+        """Return the length in m of the raw path from point ``index`` to its end."""
+        points = self.points
+        return sum(abs(b - a) for a, b in zip(points[index:], points[index + 1:]))
+
     def drop_after(self, index: int) -> None:
         """Take the points after ``index`` off the raw path (a stretch only explored)."""
         del self.points[index + 1:]

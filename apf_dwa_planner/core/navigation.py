@@ -20,9 +20,13 @@ straight-line distance:
   room off the way), the run is cut back to that point: the raw path keeps no visit to a
   dead end.
 * *Route.* From the escape's start the robot walks the steepest descent of the navigation
-  function to the goal, pulled taut (the ``'paper'`` shortening of its cells, then the
-  ``'optimal'`` one of what that kept, with a micrometre of the margin to spare) and walked
-  in steps of ``step_size``.
+  function to the goal, pulled taut and walked in steps of ``step_size``. The pull is the
+  greedy pass of the ``'paper'`` shortening over the cells with the grid's line of sight
+  (:meth:`~apf_dwa_planner.core.cells.Grid.sight`: the next point is kept while every
+  cell on the way is firm, so the route keeps the margin with a micrometre to spare), then
+  the ``'optimal'`` shortening of what that kept with the rectangle test and that
+  micrometre (:class:`SightShortcuts`: the cells first, exact tests where they cannot
+  tell).
 * *Leave.* At every corner of the route a look-ahead of ``2 rho_0 / step_size`` APF steps is
   tried, as in the escape among circles. It ends the escape when it reaches the goal, or
   when it makes headway: at least a quarter of its length, ending :data:`HEADWAY` of its
@@ -57,6 +61,8 @@ from apf_dwa_planner.core.cells import memo_grid
 from apf_dwa_planner.core.fallback import entry_cells
 from apf_dwa_planner.core.fallback import grid_box
 from apf_dwa_planner.core.field import Box
+from apf_dwa_planner.core.field import Shortcuts
+from apf_dwa_planner.core.geometry import BoolArray
 from apf_dwa_planner.core.geometry import ComplexArray
 from apf_dwa_planner.core.geometry import FloatArray
 from apf_dwa_planner.core.geometry import TIE
@@ -75,7 +81,13 @@ DETOUR = 0.5
 HEADWAY = 0.7
 """Share of its length by which a leave look-ahead must descend the navigation function."""
 
+
 Cell = Tuple[int, int]
+
+
+def _length(corners: List[complex]) -> float:
+    """Return the length in m of the polyline through ``corners``."""
+    return sum(abs(b - a) for a, b in zip(corners, corners[1:]))
 
 
 class Navigation:
@@ -138,6 +150,83 @@ class Navigation:
         return cell_path(self.flood.waves, source)[::-1]
 
 
+def _pull(grid: Grid, polyline: List[complex], deadline: Callable[[], None]) -> List[int]:
+    """
+    Pull a polyline straight over the grid's firm cells: the indices of the points kept.
+
+    From each point kept, the next is the farthest in sight
+    (:meth:`~apf_dwa_planner.core.cells.Grid.sight` over firm cells) found by doubling the
+    step ahead until a point is out of sight, then halving the interval between the last in
+    sight and the first out of it (consecutive points are taken to be in sight, as the
+    cells of a descent are). The legs kept are in sight: they keep the grid's margin with a
+    micrometre to spare.
+    """
+    keep, last = [0], len(polyline) - 1
+    while keep[-1] < last:
+        deadline()
+        anchor = keep[-1]
+        seen, step = anchor + 1, 1
+        ahead = min(anchor + 2, last)
+        while ahead > seen and grid.sight(polyline[anchor], polyline[ahead]) == 1:
+            seen = ahead
+            step *= 2
+            ahead = min(anchor + 1 + step, last)
+        while ahead - seen > 1:                     # seen in sight, ahead not
+            middle = (seen + ahead) // 2
+            if grid.sight(polyline[anchor], polyline[middle]) == 1:
+                seen = middle
+            else:
+                ahead = middle
+        keep.append(seen)
+    return keep
+
+
+class SightShortcuts:
+    """
+    The route's shortcut tests: the grid's line of sight first, the rectangle test after.
+
+    A shortcut over firm cells keeps the margin by
+    :data:`~apf_dwa_planner.core.cells.FIRM` more at every point, so it passes the
+    rectangle test with the route's micrometre to spare; one through a cell that is not
+    optimistic comes closer than the margin to an obstacle and fails it (the route's points
+    keep the margin) (:meth:`~apf_dwa_planner.core.cells.Grid.sight`). Only the others are
+    tested exactly: the answers are those of the exact tests.
+
+    Parameters
+    ----------
+    grid : Grid
+        The navigation function's grid (its margin the plan's).
+    exact : Shortcuts
+        The field's tests, with the route's margin.
+
+    """
+
+    def __init__(self, grid: Grid, exact: Shortcuts) -> None:
+        self.grid = grid
+        self.exact = exact
+        self.margin = exact.margin
+        self.listed = exact.listed
+        self.chains = exact.chains
+
+    def fan(self, anchor: complex, targets: ComplexArray) -> BoolArray:
+        """Which shortcuts ``anchor -> targets[k]`` pass the rectangle test."""
+        sight = np.array([self.grid.sight(anchor, t) for t in targets.tolist()], dtype=np.int8)
+        clear = sight == 1
+        doubt = np.flatnonzero(sight == 0)
+        if len(doubt):
+            clear[doubt] = self.exact.fan(anchor, targets[doubt])
+        return clear
+
+    def keep_near(self, points: List[complex], slack: float) -> None:
+        """List the obstacles near ``points`` (the exact tests')."""
+        self.exact.keep_near(points, slack)
+        self.listed = self.exact.listed
+
+    def verify(self, path: FloatArray) -> bool:
+        """Whether every segment of ``path`` passes the contract's test (exactly)."""
+        return self.exact.verify(path)
+
+
 class NavigationEscape:
     """
     The escape on a map, down the navigation function, one per plan.
@@ -164,6 +253,9 @@ class NavigationEscape:
         self.navigation: Optional[Navigation] = None
         self.apf_start = 0                  # index where the current APF run began
         self.bar = math.inf                 # lowest start of an escape so far (m of NF)
+        # The last leave: its index on the raw path, the rest of its route from there (the
+        # leave's corner first, the goal last) and that rest's length in m.
+        self.left: Optional[Tuple[int, List[complex], float]] = None
 
     @property
     def fallback(self) -> Fallback:
@@ -253,12 +345,14 @@ class NavigationEscape:
         grid = navigation.grid
         source = min(sources, key=lambda c: navigation.cost(c) + abs(grid.centre(*c) - q))
         polyline = [q] + [grid.centre(*c) for c in navigation.descent(source)] + [self.goal]
-        margin = self.margin + 1e-6
-        for mode in ('paper', 'optimal'):          # the greedy pass, then the best of it
-            array = np.array([[p.real, p.imag] for p in polyline])
-            keep = shortcut_indices(array, self.field, margin, mode, deadline=self.path.deadline)
-            polyline = [polyline[i] for i in keep]
-        return polyline
+        keep = _pull(grid, polyline, self.path.check_time)
+        polyline = [polyline[i] for i in keep]
+        # Then the best of what it kept, with the rectangle test (the cells first).
+        array = np.array([[p.real, p.imag] for p in polyline])
+        tester = SightShortcuts(grid, self.field.shortcut_tester(self.margin + 1e-6))
+        keep = shortcut_indices(array, self.field, tester.margin, 'optimal',
+                                self.path.deadline, tester)
+        return [polyline[i] for i in keep]
 
     def escape(self, record: EscapeRecord) -> Optional[Run]:
         """Walk the route down the navigation function, leaving where APF makes headway."""
@@ -269,6 +363,7 @@ class NavigationEscape:
             entry = self._navigation_from(walker.q)
         if entry is None:
             # Only a passage finer than the grid may remain: round the obstacles instead.
+            self.left = None
             record.route = 'boundary'
             found = self.boundary.escape(record)
             self.apf_start = len(path) - 1 if record.end is None else record.end
@@ -277,22 +372,85 @@ class NavigationEscape:
         q = walker.q
         self.bar = min(self.bar, navigation.value(q))
         corners = self._route(navigation, q, sources)
-        for a, b, sure in zip(corners, corners[1:], self._capsules_clear(corners)):
-            path.check_time()
-            run = walker.straight_points(a, b) if sure else walker.straight_run(a, b)
-            if run is None:
-                raise Failure(PlanStatus.NO_VALID_PATH,
-                              f'no path found: the route down the navigation function meets a '
-                              f'tie with safety_margin = {self.margin:g} m at {xy(b)}')
-            path.spend(len(run))
-            path.extend(run)
+        if self._route_wins(navigation.grid, corners):
+            record.start, record.point = len(path) - 1, path.q
+            corners = self.left[1] if self.left is not None else corners
+        return self._follow(navigation, corners, record)
+
+    def arrived(self) -> bool:
+        """
+        On the goal: walk the route of the last leave where APF went another, longer way.
+
+        Returns whether the raw path changed (the stretch after the leave replaced by the
+        rest of that route).
+        """
+        if self.navigation is None or not self._route_wins(self.navigation.grid, []):
+            return False
+        assert self.left is not None
+        self._walk_corners(self.left[1])
+        self.left = None
+        return True
+
+    def _route_wins(self, grid: Grid, onwards: List[complex]) -> bool:
+        """
+        Whether the route of the last leave beats the APF walked since; if so, go back.
+
+        The APF stretch since the last leave, followed by ``onwards`` (the new route from its
+        end; nothing on the goal), is compared with the rest of the route that the leave
+        was checked against. When the two go different ways round an obstacle (one lies in
+        the polygon they close, :meth:`~apf_dwa_planner.core.cells.Grid.encloses`) and the
+        APF way is the longer, the stretch is taken off the raw path, back to the leave's
+        corner; the caller walks the rest of the old route from there.
+        """
+        if self.left is None:
+            return False
+        index, rest, length = self.left
+        path = self.path
+        stretch = path.points[index:]
+        if path.length_after(index) + _length(onwards) <= length:
+            self.left = None
+            return False
+        loop = np.array(stretch + onwards[1:] + rest[::-1][1:-1], dtype=np.complex128)
+        if not grid.encloses(loop):
+            self.left = None
+            return False
+        path.drop_after(index)
+        return True
+
+    def _follow(self, navigation: Navigation, corners: List[complex], record: EscapeRecord
+                ) -> Optional[Run]:
+        """Walk the route's corners, trying to leave at each; its APF run if one is taken."""
+        path = self.path
+        legs = zip(corners, corners[1:], self._capsules_clear(corners))
+        for k, (a, b, sure) in enumerate(legs):
+            self._walk_leg(a, b, sure)
             if b == self.goal:
+                self.left = None
                 return None
             found = self._leave(navigation, b)
             if found is not None:
                 record.end = self.apf_start = len(path) - 1
+                rest = corners[k + 1:]
+                self.left = (record.end, rest, _length(rest))
                 return found
         return None
+
+    def _walk_corners(self, corners: List[complex]) -> None:
+        """Walk the legs between corners in steps."""
+        for a, b, sure in zip(corners, corners[1:], self._capsules_clear(corners)):
+            self._walk_leg(a, b, sure)
+
+    def _walk_leg(self, a: complex, b: complex, sure: bool) -> None:
+        """Walk one leg in steps, each tested unless the leg is ``sure`` to keep the margin."""
+        walker, path = self.walker, self.path
+        path.check_time()
+        run = walker.straight_points(a, b) if sure else walker.straight_run(a, b)
+        if run is None:
+            raise Failure(PlanStatus.NO_VALID_PATH,
+                          f'no path found: the route down the navigation function meets a '
+                          f'tie with safety_margin = {self.margin:g} m at {xy(b)}')
+        path.spend(len(run))
+        path.extend(run)
 
     def _capsules_clear(self, corners: List[complex]) -> List[bool]:
         """

@@ -80,6 +80,10 @@ class PaperEscape:
         self.offsets: ComplexArray = walker.step * directions
         self.minima: List[complex] = []        # the local minima escaped so far
 
+    def arrived(self) -> bool:
+        """Return ``False``: the raw path stays what the walk did."""
+        return False
+
     def best_point(self, q: complex) -> Optional[complex]:
         """
         Return the feasible candidate around ``q`` with the highest score G (eqs. 3-6).

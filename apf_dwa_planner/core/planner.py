@@ -62,6 +62,7 @@ Occupancy
 
 from __future__ import annotations
 
+from dataclasses import replace
 import math
 import time
 from typing import List, Literal, Optional, Sequence, Tuple, Union
@@ -260,7 +261,8 @@ def plan(start: ArrayLike, goal: ArrayLike, obstacles: ArrayLike = (),
                                 f'preparing the map ({late}); prepare it once with '
                                 f'PreparedMap and plan on that', method, t0)
         field = GridField(prepared, reach, skin, obs,
-                          safety_reach=config.safety_margin + (BRIDGE_STEPS + 1) * step)
+                          safety_reach=config.safety_margin + (BRIDGE_STEPS + 1) * step,
+                          step_reach=config.safety_margin + step)
         problem = _check_map(start_xy, goal_xy, field, config)
         if problem is not None:
             return _failure(problem[0], problem[1], method, t0)
@@ -353,6 +355,14 @@ def _strategy(walker: ApfWalker, escape: str, circles: bool) -> EscapeStrategy:
 
 def _walk(walker: ApfWalker, strategy: EscapeStrategy, escapes: List[Escape]) -> None:
     """Walk until the goal is reached; raises :class:`Failure` otherwise."""
+    _walk_to_goal(walker, strategy, escapes)
+    if strategy.arrived() and escapes:      # the last escape's route won over APF
+        escapes[-1] = replace(escapes[-1], end_index=len(walker.path) - 1)
+
+
+def _walk_to_goal(walker: ApfWalker, strategy: EscapeStrategy, escapes: List[Escape]
+                  ) -> None:
+    """Walk APF and escapes until the goal is reached; raises :class:`Failure` otherwise."""
     path = walker.path
     pending: Optional[Stop] = None           # a local minimum found by a look-ahead
     while True:

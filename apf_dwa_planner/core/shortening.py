@@ -172,7 +172,8 @@ def _optimal_indices(points: ComplexArray, discs: Shortcuts, deadline: Optional[
 
 
 def shortcut_indices(path: FloatArray, obstacles: Obstacles, safety_margin: float,
-                     mode: str = 'paper', deadline: Optional[float] = None) -> List[int]:
+                     mode: str = 'paper', deadline: Optional[float] = None,
+                     tester: Optional[Shortcuts] = None) -> List[int]:
     """
     Return the indices of the raw points kept by a shortening pass (Section IV, Fig. 6).
 
@@ -190,6 +191,9 @@ def shortcut_indices(path: FloatArray, obstacles: Obstacles, safety_margin: floa
         raw points and has no indices (use :func:`shorten_path`).
     deadline : float, optional
         :func:`time.perf_counter` value after which to stop with :class:`DeadlineExceeded`.
+    tester : Shortcuts, optional
+        Shortcut tests to use instead of the obstacles' own, giving the same answers another
+        way (the navigation route's line of sight over its grid first).
 
     Returns
     -------
@@ -205,7 +209,7 @@ def shortcut_indices(path: FloatArray, obstacles: Obstacles, safety_margin: floa
     if n <= 2:
         return list(range(n))
     points = path[:, 0] + 1j * path[:, 1]
-    discs = as_field(obstacles).shortcut_tester(safety_margin)
+    discs = tester if tester is not None else as_field(obstacles).shortcut_tester(safety_margin)
     if mode == 'optimal':
         return _optimal_indices(points, discs, deadline)
     indices = [0]

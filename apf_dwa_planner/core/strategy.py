@@ -99,6 +99,14 @@ class EscapeStrategy(Protocol):
     def fallback(self) -> Fallback:
         """Return the fallback the plan is in (``'bug2'`` once plain Bug2 took over), or ''."""
 
+    def arrived(self) -> bool:
+        """
+        Have the last word once the walk is on the goal: whether it changed the raw path.
+
+        Called when the walk reaches the goal; a strategy may replace the stretch walked
+        since its last escape ended (the navigation escape's route may win over APF).
+        """
+
     def escape(self, record: EscapeRecord) -> Optional[Run]:
         """
         Move the robot out of the local minimum at the end of the raw path.
