@@ -125,7 +125,7 @@ class ApfWalker:
             clearance = field.clearance(b)
             return clearance >= margin and field.step_clear(a, b, self.margin, clearance)
         ends = np.array([[a.real, a.imag], [b.real, b.imag]])
-        return bool(field.global_clearance(ends[1:])[0] >= margin
+        return bool(field.global_clearance(ends[1:], margin)[0] >= margin
                     and field.segments_clear(ends[:1], ends[1:], self.margin)[0])
 
     def straight_points(self, q: complex, target: complex) -> List[complex]:

@@ -118,7 +118,7 @@ def entry_cells(grid: Grid, p: complex, field: Field, margin: float, bounds: Opt
         rows, cols, centres = rows[inside], cols[inside], centres[inside]
     if len(centres) == 0:
         return []
-    keep = field.global_clearance(centres) >= margin + TIE
+    keep = field.global_clearance(centres, margin + TIE) >= margin + TIE
     ends = np.broadcast_to(np.array([p.real, p.imag]), centres.shape)
     keep[keep] = field.segments_clear(ends[keep], centres[keep], margin)
     return [(int(r), int(c)) for r, c in zip(rows[keep], cols[keep])]

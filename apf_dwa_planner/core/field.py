@@ -116,8 +116,15 @@ class Field(Protocol):
     def clearances(self, points: ComplexArray) -> FloatArray:
         """Clearances in m of many points near the anchor, shape (K,) (the score's dist)."""
 
-    def global_clearance(self, points: FloatArray) -> FloatArray:
-        """Exact clearance in m of points, shape (K, 2), against every obstacle."""
+    def global_clearance(self, points: FloatArray, exact_below: Optional[float] = None
+                         ) -> FloatArray:
+        """
+        Clearance in m of points, shape (K, 2), against every obstacle.
+
+        Exact (a map's: exact below the field's reach); with ``exact_below``, values at or
+        above it may be lower bounds at least as large, so that a comparison with a bound
+        up to ``exact_below`` is answered as by the exact values.
+        """
 
     def segments_clear(self, start: FloatArray, end: FloatArray, margin: float) -> BoolArray:
         """Rectangle test (eqs. 7-14) of every segment, shape (S, 2), against everything."""

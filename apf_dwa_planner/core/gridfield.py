@@ -428,13 +428,20 @@ class GridField:
                                       self._to_world, self._origin)
         return clear
 
-    def global_clearance(self, points: FloatArray) -> FloatArray:
-        """Exact clearance of points against the map's discs and every circle (m)."""
+    def global_clearance(self, points: FloatArray, exact_below: Optional[float] = None
+                         ) -> FloatArray:
+        """
+        Clearance of points against the map's discs and every circle (m).
+
+        Exact where below ``exact_below`` (``safety_reach`` when omitted), else the distance
+        transform's lower bound, at least that.
+        """
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         z = pts[:, 0] + 1j * pts[:, 1]
         lower, upper = self.clearance_bounds(z)
         out = lower.copy()
-        need = np.flatnonzero(lower < self.safety_reach)
+        need = np.flatnonzero(lower < (self.safety_reach if exact_below is None
+                                       else min(exact_below, self.safety_reach)))
         if len(need):
             # Exact where the bound does not settle it.
             rows, cols, _ = self._cells(z[need])

@@ -460,7 +460,7 @@ class NavigationEscape:
         step by step (the goal itself may lie on the margin).
         """
         ends = np.array([[c.real, c.imag] for c in corners])
-        caps = self.field.global_clearance(ends) >= self.margin + TIE
+        caps = self.field.global_clearance(ends, self.margin + TIE) >= self.margin + TIE
         rectangles = self.field.segments_clear(ends[:-1], ends[1:], self.margin + TIE)
         return (rectangles & caps[:-1] & caps[1:]).tolist()
 

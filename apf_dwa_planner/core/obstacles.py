@@ -298,7 +298,8 @@ class DiscField:
             np.minimum(out, surface, out=out)
         return out
 
-    def global_clearance(self, points: FloatArray) -> FloatArray:
+    def global_clearance(self, points: FloatArray, exact_below: Optional[float] = None
+                         ) -> FloatArray:
         """
         Clearance of points against every obstacle (not only the listed ones).
 
@@ -306,6 +307,8 @@ class DiscField:
         ----------
         points : ndarray, shape (K, 2)
             Points in m.
+        exact_below : float, optional
+            Accepted for the protocol; the answers are always exact.
 
         Returns
         -------

@@ -166,7 +166,7 @@ def _check_map(start: FloatArray, goal: FloatArray, field: GridField, config: Pl
         if not grid.contains(complex(point[0], point[1])):
             return (PlanStatus.OUT_OF_BOUNDS,
                     f'{name} {format_point(point)} is outside the map ({grid.describe()})')
-        clearance = float(field.global_clearance(point.reshape(1, 2))[0])
+        clearance = float(field.global_clearance(point.reshape(1, 2), config.safety_margin)[0])
         if clearance < config.safety_margin:
             gap = f'{clearance:.3f} m' if clearance >= 0.001 else 'less than 1 mm'
             where = ('inside an occupied cell' if clearance < 0.0 or field.occupied_at(point)
@@ -326,7 +326,7 @@ def _broken_contract(raw: FloatArray, optimized: FloatArray, start: FloatArray,
                    f'{format_point(points[-1])}, not from the start to the goal'
         if not in_bounds(points, config.bounds).all():
             return f'a point of the {name} path lies outside world_bounds'
-        clearance = field.global_clearance(points)
+        clearance = field.global_clearance(points, margin)     # exact where below it
         if float(clearance[:-1].min(initial=np.inf)) < margin:
             k = int(np.argmin(clearance[:-1]))
             return (f'point {k} of the {name} path {format_point(points[k])} is '

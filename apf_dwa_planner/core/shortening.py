@@ -343,7 +343,7 @@ def shorten_path(path: FloatArray, obstacles: Obstacles, safety_margin: float,
     # The contract's own test has the last word.
     inside = bounds is None or bool(in_bounds(out, bounds).all())
     if (inside and path_length(out) <= path_length(seed)
-            and bool((field.global_clearance(out[1:-1]) >= safety_margin).all())
+            and bool((field.global_clearance(out[1:-1], safety_margin) >= safety_margin).all())
             and discs.verify(out)):
         return out
     return seed
