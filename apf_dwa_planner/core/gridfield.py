@@ -11,7 +11,7 @@ tests) is described in :mod:`~apf_dwa_planner.core.grid`.
 from __future__ import annotations
 
 import math
-from typing import cast, List, Optional, Tuple
+from typing import List, Optional, Tuple
 
 from apf_dwa_planner.core.field import Arc
 from apf_dwa_planner.core.forces import repulsive_magnitude
@@ -22,7 +22,7 @@ from apf_dwa_planner.core.geometry import FloatArray
 from apf_dwa_planner.core.grid import Memo
 from apf_dwa_planner.core.grid import PreparedMap
 from apf_dwa_planner.core.mapexact import exact_clearance
-from apf_dwa_planner.core.mapexact import segments_exact
+from apf_dwa_planner.core.mapexact import MapSegments
 from apf_dwa_planner.core.obstacles import disc_arcs_pair
 from apf_dwa_planner.core.obstacles import DiscField
 from apf_dwa_planner.core.obstacles import DiscShortcuts
@@ -77,7 +77,6 @@ class GridField:
         self._occupied = prepared.occupied
         self._boundary = prepared.boundary
         self._distance = prepared.distance
-        self._distance_flat = prepared.distance.reshape(-1)
         self._rounding = prepared.rounding
         self._nearest_row = prepared.nearest_row
         self._nearest_col = prepared.nearest_col
@@ -87,6 +86,10 @@ class GridField:
         self._to_world = complex(math.cos(yaw), math.sin(yaw))
         self.anchor = complex(math.inf, math.inf)
         self.near: List[Tuple[complex, float]] = []
+        self._segments = MapSegments(prepared.distance, prepared.nearest_row,
+                                     prepared.nearest_col, prepared.boundary, self.h,
+                                     self.disc_radius, prepared.rounding, self._origin,
+                                     self._to_map, self._to_world)
 
     # --- cells ---------------------------------------------------------------------------
 
@@ -353,80 +356,15 @@ class GridField:
                    + self._origin)
         return centres, np.full(len(centres), self.disc_radius)
 
-    def _spread(self, starts: ComplexArray, ends: ComplexArray, spacing: float
-                ) -> Tuple[ComplexArray, npt.NDArray[np.intp], npt.NDArray[np.intp],
-                           FloatArray]:
-        """
-        Sample segments at most ``spacing`` apart, both ends included.
-
-        Returns the samples (m), the index of each segment's first sample, its number of
-        samples and its actual spacing (m).
-        """
-        lengths = np.abs(ends - starts)
-        counts = np.ceil(lengths / spacing).astype(np.intp) + 1
-        first = np.cumsum(counts) - counts
-        owner = np.repeat(np.arange(len(starts)), counts)
-        share = (np.arange(len(owner)) - first[owner]) / np.maximum(counts - 1, 1)[owner]
-        samples = starts[owner] + (ends - starts)[owner] * share
-        return samples, first, counts, lengths / np.maximum(counts - 1, 1)
-
-    def _cell_values(self, samples: ComplexArray) -> FloatArray:
-        """Return the distance transform at the framed cell of each sample (0 off the map)."""
-        m = (samples - self._origin) * self._to_map
-        rows, cols = self._occupied.shape
-        col = np.clip(np.floor(m.real / self.h), -1, cols - 2).astype(np.intp) + 1
-        row = np.clip(np.floor(m.imag / self.h), -1, rows - 2).astype(np.intp) + 1
-        return cast(FloatArray, self._distance_flat[row * cols + col])
-
     def segments_clear_map(self, starts: ComplexArray, ends: ComplexArray, margin: float
                            ) -> BoolArray:
         """
         Run the rectangle test of every segment against the map's discs (not the circles).
 
-        The distance field settles most segments on samples, the clearance being
-        1-Lipschitz along a segment: first on samples ``margin`` apart (at least a cell),
-        each judged by the distance transform at its cell alone (a sample keeps at least
-        that less half a cell's diagonal and the disc radius; no point of its cell comes
-        closer than that plus half the diagonal, less the radius); then, for the segments
-        left open, on samples a cell apart with the bounds of :meth:`clearance_bounds`. A
-        segment is clear when every sample keeps the margin plus half the spacing, blocked
-        when a sample comes closer than the margin to a disc. What is still open is tested
-        exactly (:func:`~apf_dwa_planner.core.mapexact.segments_exact`) against the discs
-        near its weak samples, the only ones that can come within the margin of it.
+        Settled by the distance field where it can be, exactly near the weak samples
+        elsewhere (:class:`~apf_dwa_planner.core.mapexact.MapSegments`).
         """
-        clear = np.zeros(len(starts), dtype=bool)
-        open_ = np.arange(len(starts))
-        if margin > self.h:
-            spacing = margin
-            samples, first, counts, _ = self._spread(starts, ends, spacing)
-            value = self._cell_values(samples)
-            low = np.minimum.reduceat(value, first)
-            reach = self.h * math.sqrt(0.5)
-            clear = low >= margin + 0.5 * spacing + reach + self.disc_radius + self._rounding
-            blocked = low < margin + self.disc_radius - reach
-            open_ = np.flatnonzero(~(clear | blocked))
-            if len(open_) == 0:
-                return clear
-        spacing = self.h
-        samples, first, counts, gaps = self._spread(starts[open_], ends[open_], spacing)
-        lower, upper = self.clearance_bounds(samples)
-        sure = np.minimum.reduceat(lower, first) - 0.5 * gaps >= margin
-        blocked = np.minimum.reduceat(upper, first) < margin
-        clear[open_[sure]] = True
-        keep = ~(sure | blocked)
-        open_ = open_[keep]
-        if len(open_) == 0:
-            return clear
-        # The weak samples of the segments still open, by their place among them.
-        owner = np.repeat(np.arange(len(counts)), counts)
-        weak = np.flatnonzero((lower - 0.5 * gaps[owner] < margin) & keep[owner])
-        segment = (np.cumsum(keep) - 1)[owner[weak]]
-        rows, cols, _ = self._cells(samples[weak])
-        reach = (margin + 0.5 * spacing + self.disc_radius) / self.h + math.sqrt(0.5)
-        clear[open_] = segments_exact(starts[open_], ends[open_], segment, rows, cols, reach,
-                                      self._boundary, self.h, self.disc_radius, margin,
-                                      self._to_world, self._origin)
-        return clear
+        return self._segments.clear(starts, ends, margin)
 
     def global_clearance(self, points: FloatArray, exact_below: Optional[float] = None
                          ) -> FloatArray:

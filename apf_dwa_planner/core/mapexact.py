@@ -38,6 +38,9 @@ IntArray = npt.NDArray[np.intp]
 CHUNK = 8
 """Consecutive weak samples of a segment that share one box of cells in :func:`segments_exact`."""
 
+COARSE = 16
+"""Segments in a call from which the coarse first pass of :class:`MapSegments` pays."""
+
 _OFFSETS: Dict[int, Tuple[FloatArray, IntArray, IntArray]] = {}
 
 
@@ -204,3 +207,120 @@ def segments_exact(starts: ComplexArray, ends: ComplexArray, segment: IntArray,
     fails = fold_distance(local, half_length[seg], margin) < disc_radius
     clear[seg[fails]] = False
     return clear
+
+
+class MapSegments:
+    """
+    The rectangle test of many segments against a map's discs, settled by its distance field.
+
+    Samples along each segment are judged by the distance transform ``D`` at their framed
+    cell (cells of side ``h``; the clearance is 1-Lipschitz along a segment): first, for a
+    call of at least :data:`COARSE` segments, on samples ``margin`` apart by ``D`` alone (a
+    point of the cell keeps at least ``D - h / sqrt(2)`` less the disc radius, and one of
+    the cell comes closer than ``D + h / sqrt(2)`` less it); then, for the segments left
+    open, on samples a cell apart by the point's own bounds (``D`` less its distance from
+    the cell's centre, and its distance to the nearest occupied centre). A segment is clear
+    when every sample keeps the margin plus half the spacing, blocked when one comes closer
+    than the margin to a disc (a point off the map is in occupied space). What is still
+    open is tested exactly (:func:`segments_exact`) against the discs near its weak samples.
+
+    Parameters
+    ----------
+    distance : ndarray of float32, shape (R, C)
+        The framed map's distance transform (m, between centres).
+    nearest_row, nearest_col : ndarray of int, shape (R, C)
+        The framed cell of a nearest occupied centre of each cell.
+    boundary : ndarray of bool, shape (R, C)
+        The framed map's boundary cells.
+    h, disc_radius, rounding : float
+        Cell side, disc radius and the rounding bound of ``distance``, in m.
+    origin, to_map, to_world : complex
+        The map frame's origin and rotations.
+
+    """
+
+    def __init__(self, distance: npt.NDArray[np.float32], nearest_row: npt.NDArray[np.integer],
+                 nearest_col: npt.NDArray[np.integer], boundary: BoolArray, h: float,
+                 disc_radius: float, rounding: float, origin: complex, to_map: complex,
+                 to_world: complex) -> None:
+        self.rows, self.cols = distance.shape
+        self.distance = distance.reshape(-1)
+        self.nearest_row = nearest_row.reshape(-1)
+        self.nearest_col = nearest_col.reshape(-1)
+        self.boundary = boundary
+        self.h, self.disc_radius, self.rounding = h, disc_radius, rounding
+        self.origin, self.to_map, self.to_world = origin, to_map, to_world
+
+    def _samples(self, a: ComplexArray, d: ComplexArray, step: float
+                 ) -> Tuple[FloatArray, FloatArray, IntArray, IntArray, IntArray, IntArray]:
+        """
+        Sample segments ``a + t d`` (framed cell units) at most ``step`` cells apart.
+
+        Returns their coordinates, the index of each segment's first sample, the samples
+        per segment and every sample's flat framed cell.
+        """
+        counts = np.ceil(np.abs(d) / step).astype(np.intp) + 1
+        first = np.cumsum(counts) - counts
+        owner = np.repeat(np.arange(len(a)), counts)
+        share = (np.arange(len(owner)) - first[owner]) / np.maximum(counts - 1, 1)[owner]
+        u = a.real[owner] + d.real[owner] * share
+        v = a.imag[owner] + d.imag[owner] * share
+        cell = (np.clip(v, 0.0, self.rows - 0.5).astype(np.intp) * self.cols
+                + np.clip(u, 0.0, self.cols - 0.5).astype(np.intp))
+        return u, v, first, counts, owner, cell
+
+    def clear(self, starts: ComplexArray, ends: ComplexArray, margin: float) -> BoolArray:
+        """
+        Run the rectangle test of every segment ``starts[k] -> ends[k]`` (m) with ``margin``.
+
+        Returns
+        -------
+        ndarray of bool, shape (S,)
+            ``True`` where the segment passes against every disc of the map.
+
+        """
+        h, r = self.h, self.disc_radius
+        # Framed cell units: framed cell (row, col) spans [col, col + 1) x [row, row + 1).
+        a = (starts - self.origin) * (self.to_map / h) + (1 + 1j)
+        d = (ends - starts) * (self.to_map / h)
+        clear = np.zeros(len(starts), dtype=bool)
+        open_ = np.arange(len(starts))
+        if len(starts) == 0:
+            return clear
+        if margin > h and len(starts) >= COARSE:
+            _, _, first, _, _, cell = self._samples(a, d, margin / h)
+            low = np.minimum.reduceat(self.distance[cell], first)
+            half = h * math.sqrt(0.5)
+            clear = low >= margin + 0.5 * margin + half + r + self.rounding
+            open_ = np.flatnonzero(~clear & (low >= margin + r - half))
+            if len(open_) == 0:
+                return clear
+        a, d = a[open_], d[open_]
+        u, v, first, counts, owner, cell = self._samples(a, d, 1.0)
+        col, row = cell % self.cols, cell // self.cols
+        lower = (self.distance[cell] - h * np.hypot(u - col - 0.5, v - row - 0.5) - r
+                 - self.rounding)
+        upper = h * np.hypot(u - self.nearest_col[cell] - 0.5,
+                             v - self.nearest_row[cell] - 0.5) - r
+        ends_u = np.concatenate([a.real, (a + d).real])
+        ends_v = np.concatenate([a.imag, (a + d).imag])
+        if not (ends_u.min() >= 1.0 and ends_u.max() <= self.cols - 1.0
+                and ends_v.min() >= 1.0 and ends_v.max() <= self.rows - 1.0):
+            # Off the map (its rectangle, framed cells 1 to C - 2) is occupied.
+            off = (u < 1.0) | (u > self.cols - 1.0) | (v < 1.0) | (v > self.rows - 1.0)
+            lower[off] = upper[off] = -math.inf
+        gaps = h * np.abs(d) / np.maximum(counts - 1, 1)
+        sure = np.minimum.reduceat(lower, first) - 0.5 * gaps >= margin
+        blocked = np.minimum.reduceat(upper, first) < margin
+        clear[open_[sure]] = True
+        keep = ~(sure | blocked)
+        if not keep.any():
+            return clear
+        weak = np.flatnonzero((lower - 0.5 * gaps[owner] < margin) & keep[owner])
+        segment = (np.cumsum(keep) - 1)[owner[weak]]
+        reach = (margin + 0.5 * h + r) / h + math.sqrt(0.5)
+        open_ = open_[keep]
+        clear[open_] = segments_exact(starts[open_], ends[open_], segment, row[weak], col[weak],
+                                      reach, self.boundary, h, r, margin, self.to_world,
+                                      self.origin)
+        return clear
