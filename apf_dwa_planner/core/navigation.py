@@ -15,6 +15,13 @@ straight-line distance:
   (0.87 to 1 times the Euclidean length). The grid's cells and their flags are built at
   the first local minimum and kept with a prepared map for the later plans on it
   (:func:`~apf_dwa_planner.core.cells.memo_grid`); the wavefront is the plan's own.
+* *Window.* On a large map (more than :data:`WINDOW_CELLS` cells of a step) the grid covers
+  a window: the bounding box of the ellipse with foci at the robot and the goal that holds
+  every path up to :data:`WINDOW_REACH` times their distance, grown to a lattice of
+  :data:`WINDOW_SNAP` steps. Once the route is found, the window must hold every path as
+  long as the route (a shorter way round cannot leave it); else it grows to and the route
+  is found again. Where the window does not join the robot to the goal, the whole map
+  decides, as without a window.
 * *Cut back from dead ends.* Where an APF run reached its local minimum after going more
   than :data:`DETOUR` m up the navigation function from its best point (into a dead end, a
   room off the way), the run is cut back to that point: the raw path keeps no visit to a
@@ -46,6 +53,7 @@ straight-line distance:
 
 from __future__ import annotations
 
+import cmath
 import math
 from typing import Callable, List, Optional, Tuple
 
@@ -81,6 +89,15 @@ DETOUR = 0.5
 HEADWAY = 0.7
 """Share of its length by which a leave look-ahead must descend the navigation function."""
 
+
+WINDOW_CELLS = 400_000
+"""Cells of a step in the grid's box beyond which the navigation function covers a window."""
+
+WINDOW_SNAP = 64
+"""Steps to whose multiples a window's sides are grown."""
+
+WINDOW_REACH = 1.5
+"""A first window holds the paths up to this many times the straight distance to the goal."""
 
 Cell = Tuple[int, int]
 
@@ -251,6 +268,7 @@ class NavigationEscape:
         self.bounds = walker.bounds
         self.boundary = boundary
         self.navigation: Optional[Navigation] = None
+        self.window: Optional[Box] = None       # the navigation function's box (None: all)
         self.apf_start = 0                  # index where the current APF run began
         self.bar = math.inf                 # lowest start of an escape so far (m of NF)
         # The last leave: its index on the raw path, the rest of its route from there (the
@@ -277,11 +295,63 @@ class NavigationEscape:
                 xmax, ymax = min(xmax, extent[2] + pad), min(ymax, extent[3] + pad)
         return xmin, ymin, xmax, ymax
 
+    def _window(self, q: complex, length: float) -> Optional[Box]:
+        """
+        Return a window of the grid's box that holds every path from ``q`` of ``length``.
+
+        ``None`` (the whole box) where the box holds at most :data:`WINDOW_CELLS` cells of a
+        step. Otherwise the bounding box of the ellipse with foci ``q`` and the goal whose
+        points are ``length`` away from both together (no path of that length from ``q`` to
+        the goal leaves it), with a ring of the margin and four steps, grown to multiples
+        of :data:`WINDOW_SNAP` steps (so that replans to one goal share their grids) and cut
+        to the box; ``None`` where that is the box.
+        """
+        full = self._box()
+        step = self.step
+        if (full[2] - full[0]) * (full[3] - full[1]) <= WINDOW_CELLS * step * step:
+            return None
+        goal = self.goal
+        half = 0.5 * max(length, abs(goal - q))
+        focus = 0.5 * abs(goal - q)
+        minor = math.sqrt(max(half * half - focus * focus, 0.0))
+        angle = cmath.phase(goal - q) if goal != q else 0.0
+        ex = math.hypot(half * math.cos(angle), minor * math.sin(angle))
+        ey = math.hypot(half * math.sin(angle), minor * math.cos(angle))
+        centre = 0.5 * (q + goal)
+        pad = self.margin + 4.0 * step
+        snap = WINDOW_SNAP * step
+        box = (max(full[0], math.floor((centre.real - ex - pad) / snap) * snap),
+               max(full[1], math.floor((centre.imag - ey - pad) / snap) * snap),
+               min(full[2], math.ceil((centre.real + ex + pad) / snap) * snap),
+               min(full[3], math.ceil((centre.imag + ey + pad) / snap) * snap))
+        return None if box == full else box
+
+    def _holds(self, q: complex, length: float) -> bool:
+        """Whether the navigation function's box holds every path of ``length`` from ``q``."""
+        if self.window is None:
+            return True
+        wanted = self._window(q, length)
+        if wanted is None:
+            return False
+        box = self.window
+        return (box[0] <= wanted[0] and box[1] <= wanted[1] and wanted[2] <= box[2]
+                and wanted[3] <= box[3])
+
     def _entry_cells(self, grid: Grid, p: complex) -> List[Cell]:
         return entry_cells(grid, p, self.field, self.margin, self.bounds)
 
+    def _built(self, cell: float) -> bool:
+        """Whether the navigation function has cells of ``cell`` or finer over its box."""
+        if self.navigation is None:
+            return False
+        grid = self.navigation.grid
+        box = self._box() if self.window is None else self.window
+        return (grid.cell <= cell * 1.000001
+                and (grid.xs[0], grid.ys[0], grid.xs[-1], grid.ys[-1]) == box)
+
     def _build(self, cell: float) -> Navigation:
-        grid = memo_grid(self.field, self._box(), cell, self.margin, self.path.check_time)
+        box = self._box() if self.window is None else self.window
+        grid = memo_grid(self.field, box, cell, self.margin, self.path.check_time)
         targets = self._entry_cells(grid, self.goal)
         return Navigation(grid, targets, self.path.check_time)
 
@@ -301,13 +371,19 @@ class NavigationEscape:
             sources = self._sources(self.navigation, q)
             if sources:
                 return self.navigation, sources
-        for cell in (self.step, 0.5 * self.step):
-            if self.navigation is not None and self.navigation.grid.cell <= cell * 1.000001:
-                continue
-            self.navigation = self._build(cell)
-            sources = self._sources(self.navigation, q)
-            if sources:
-                return self.navigation, sources
+        elif self.window is None:
+            self.window = self._window(q, WINDOW_REACH * abs(self.goal - q))
+        while True:
+            for cell in (self.step, 0.5 * self.step):
+                if self._built(cell):
+                    continue
+                self.navigation = self._build(cell)
+                sources = self._sources(self.navigation, q)
+                if sources:
+                    return self.navigation, sources
+            if self.window is None:
+                break
+            self.window = None              # not joined within the window: the whole box
         assert self.navigation is not None
         grid = self.navigation.grid
         where = f'a grid of {grid.cell:.3g} m'
@@ -354,24 +430,48 @@ class NavigationEscape:
                                 self.path.deadline, tester)
         return [polyline[i] for i in keep]
 
+    def _routed(self, q: complex) -> Optional[Tuple[Navigation, List[complex]]]:
+        """
+        Return the navigation function and the route from ``q``, over a box that holds it.
+
+        Where the navigation function covers a window and a path as long as the route could
+        leave it (a shorter way round might lie outside), the window grows to hold that
+        path and the route is found again. ``None`` as from :meth:`_navigation_from`.
+        """
+        while True:
+            entry = self._navigation_from(q)
+            if entry is None:
+                return None
+            navigation, sources = entry
+            corners = self._route(navigation, q, sources)
+            length = _length(corners)
+            if self._holds(q, length):
+                return navigation, corners
+            wanted = self._window(q, length)
+            if wanted is not None and self.window is not None:
+                wanted = (min(wanted[0], self.window[0]), min(wanted[1], self.window[1]),
+                          max(wanted[2], self.window[2]), max(wanted[3], self.window[3]))
+            self.window = None if wanted == self._box() else wanted
+            self.navigation = None
+
     def escape(self, record: EscapeRecord) -> Optional[Run]:
         """Walk the route down the navigation function, leaving where APF makes headway."""
         walker, path = self.walker, self.path
-        entry = self._navigation_from(walker.q)
-        if entry is not None:
-            self._cut_back(entry[0], record)
-            entry = self._navigation_from(walker.q)
+        found = self._navigation_from(walker.q)
+        entry = None
+        if found is not None:
+            self._cut_back(found[0], record)
+            entry = self._routed(walker.q)
         if entry is None:
             # Only a passage finer than the grid may remain: round the obstacles instead.
             self.left = None
             record.route = 'boundary'
-            found = self.boundary.escape(record)
+            run = self.boundary.escape(record)
             self.apf_start = len(path) - 1 if record.end is None else record.end
-            return found
-        navigation, sources = entry
+            return run
+        navigation, corners = entry
         q = walker.q
         self.bar = min(self.bar, navigation.value(q))
-        corners = self._route(navigation, q, sources)
         if self._route_wins(navigation.grid, corners):
             record.start, record.point = len(path) - 1, path.q
             corners = self.left[1] if self.left is not None else corners
