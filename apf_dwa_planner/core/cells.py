@@ -41,6 +41,12 @@ FIRM = 1e-5
 """Clearance in m beyond the margin that every point of a *firm* cell keeps."""
 
 
+def coarsened(box: Box, cell: float) -> float:
+    """Return the cell side in m that a :class:`Grid` over ``box`` takes for ``cell``."""
+    width, height = box[2] - box[0], box[3] - box[1]
+    return max(cell, math.sqrt(max(width, cell) * max(height, cell) / MAX_CELLS))
+
+
 class Grid:
     """
     Cell centres over a box, with the clearance of every centre.
@@ -70,7 +76,7 @@ class Grid:
                  deadline: Optional[Callable[[], None]] = None) -> None:
         xmin, ymin, xmax, ymax = box
         width, height = xmax - xmin, ymax - ymin
-        cell = max(cell, math.sqrt(max(width, cell) * max(height, cell) / MAX_CELLS))
+        cell = coarsened(box, cell)
         # Centres spread evenly over the box, the outer ones on its border, at most ``cell``
         # apart.
         self.cols = int(math.ceil(width / cell)) + 1
@@ -458,6 +464,35 @@ def connected(free: BoolArray, a: Tuple[int, int], b: Tuple[int, int],
         fronts[k] = _distinct(ahead[side[ahead] == 0], stamp)
         side[fronts[k]] = mine
     return False
+
+
+def sealed(free: BoolArray, cell: Tuple[int, int],
+           deadline: Optional[Callable[[], None]] = None) -> bool:
+    """
+    Whether the 8-connected ``free`` cells joined to ``cell`` stay off the grid's border.
+
+    Then every chain of free cells from ``cell`` stays inside the grid: a larger grid over
+    the same cells could join ``cell`` to nothing more.
+
+    Parameters
+    ----------
+    free : ndarray of bool, shape (R, C)
+        Cells that may be entered.
+    cell : (int, int)
+        The cell (entered whether free or not).
+    deadline : callable, optional
+        Called every few waves; raises to stop.
+
+    Returns
+    -------
+    bool
+
+    """
+    flood = Flood(free, [cell])
+    flood.grow(deadline=deadline)
+    waves = flood.waves
+    return not ((waves[0] >= 0).any() or (waves[-1] >= 0).any()
+                or (waves[:, 0] >= 0).any() or (waves[:, -1] >= 0).any())
 
 
 def cell_path(dist: npt.NDArray[np.int32], target: Tuple[int, int]) -> List[Tuple[int, int]]:

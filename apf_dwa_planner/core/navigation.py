@@ -20,8 +20,10 @@ straight-line distance:
   every path up to :data:`WINDOW_REACH` times their distance, grown to a lattice of
   :data:`WINDOW_SNAP` steps. Once the route is found, the window must hold every path as
   long as the route (a shorter way round cannot leave it); else it grows to and the route
-  is found again. Where the window does not join the robot to the goal, the whole map
-  decides, as without a window.
+  is found again. Where the window does not join the robot to the goal, a window for paths
+  twice as long is tried, then the whole map, unless the robot's or the goal's part of
+  the optimistic cells lies within the window (:func:`~apf_dwa_planner.core.cells.sealed`):
+  then the window decides, as the whole map would.
 * *Cut back from dead ends.* Where an APF run reached its local minimum after going more
   than :data:`DETOUR` m up the navigation function from its best point (into a dead end, a
   room off the way), the run is cut back to that point: the raw path keeps no visit to a
@@ -62,10 +64,12 @@ from apf_dwa_planner.core.apf import Run
 from apf_dwa_planner.core.apf import Stop
 from apf_dwa_planner.core.boundary import BoundaryEscape
 from apf_dwa_planner.core.cells import cell_path
+from apf_dwa_planner.core.cells import coarsened
 from apf_dwa_planner.core.cells import connected
 from apf_dwa_planner.core.cells import Flood
 from apf_dwa_planner.core.cells import Grid
 from apf_dwa_planner.core.cells import memo_grid
+from apf_dwa_planner.core.cells import sealed
 from apf_dwa_planner.core.fallback import entry_cells
 from apf_dwa_planner.core.fallback import grid_box
 from apf_dwa_planner.core.field import Box
@@ -341,12 +345,16 @@ class NavigationEscape:
         return entry_cells(grid, p, self.field, self.margin, self.bounds)
 
     def _built(self, cell: float) -> bool:
-        """Whether the navigation function has cells of ``cell`` or finer over its box."""
+        """
+        Whether the navigation function has cells of ``cell`` or finer over its box.
+
+        Or as fine as a grid over that box gets (:func:`~apf_dwa_planner.core.cells.coarsened`).
+        """
         if self.navigation is None:
             return False
         grid = self.navigation.grid
         box = self._box() if self.window is None else self.window
-        return (grid.cell <= cell * 1.000001
+        return (grid.cell <= coarsened(box, cell) * 1.000001
                 and (grid.xs[0], grid.ys[0], grid.xs[-1], grid.ys[-1]) == box)
 
     def _build(self, cell: float) -> Navigation:
@@ -363,9 +371,10 @@ class NavigationEscape:
         """
         Return the navigation function and the cells by which ``q`` enters it.
 
-        Built at a step's cells, refined to half a step where ``q`` does not enter it. When
-        neither grid joins ``q`` to the goal, raises the verdict if the optimistic grid does
-        not either, and returns ``None`` if it does (a passage too narrow for the grid).
+        Built at a step's cells (over a window grown as needed), refined to half a step where
+        ``q`` does not enter it. When neither grid joins ``q`` to the goal, raises the
+        verdict if the optimistic grid does not either, and returns ``None`` if it does (a
+        passage too narrow for the grid).
         """
         if self.navigation is not None:
             sources = self._sources(self.navigation, q)
@@ -373,17 +382,28 @@ class NavigationEscape:
                 return self.navigation, sources
         elif self.window is None:
             self.window = self._window(q, WINDOW_REACH * abs(self.goal - q))
-        while True:
-            for cell in (self.step, 0.5 * self.step):
-                if self._built(cell):
-                    continue
-                self.navigation = self._build(cell)
-                sources = self._sources(self.navigation, q)
-                if sources:
-                    return self.navigation, sources
-            if self.window is None:
+        reach = first = WINDOW_REACH * abs(self.goal - q)
+        while True:                         # a step's cells, the window grown as needed
+            if not self._built(self.step):
+                self.navigation = self._build(self.step)
+            assert self.navigation is not None
+            sources = self._sources(self.navigation, q)
+            if sources:
+                return self.navigation, sources
+            grid = self.navigation.grid
+            if self.window is None or any(
+                    sealed(grid.optimistic, grid.index(p), self.path.check_time)
+                    for p in (q, self.goal)):
                 break
-            self.window = None              # not joined within the window: the whole box
+            # Not joined within the window, and both the robot's and the goal's parts of it
+            # may go on outside: once a window for paths twice as long, then the whole box.
+            reach = 2.0 * reach if reach < 2.0 * first else math.inf
+            self.window = self._window(q, reach) if math.isfinite(reach) else None
+        if not self._built(0.5 * self.step):
+            self.navigation = self._build(0.5 * self.step)
+            sources = self._sources(self.navigation, q)
+            if sources:
+                return self.navigation, sources
         assert self.navigation is not None
         grid = self.navigation.grid
         where = f'a grid of {grid.cell:.3g} m'
