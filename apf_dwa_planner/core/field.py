@@ -14,12 +14,14 @@ within ``skin`` of the last :meth:`Field.update`; array answers consider every o
 
 from __future__ import annotations
 
-from typing import List, Optional, Protocol, runtime_checkable, Tuple, TYPE_CHECKING, Union
+from typing import (List, Optional, Protocol, runtime_checkable, Set, Tuple, TYPE_CHECKING,
+                    Union)
 
 from apf_dwa_planner.core.geometry import as_obstacles
 from apf_dwa_planner.core.geometry import BoolArray
 from apf_dwa_planner.core.geometry import ComplexArray
 from apf_dwa_planner.core.geometry import FloatArray
+import numpy as np
 import numpy.typing as npt
 
 if TYPE_CHECKING:  # grid.py does not import this module; only the type is named
@@ -148,6 +150,10 @@ class Field(Protocol):
         """
 
 
+_FIELD_TYPES: Set[type] = set()
+"""Types whose instances were found to be fields."""
+
+
 def as_field(obstacles: Union[Field, npt.ArrayLike]) -> Field:
     """
     Return ``obstacles`` when it is a field, else a disc field of the circles it holds.
@@ -163,7 +169,12 @@ def as_field(obstacles: Union[Field, npt.ArrayLike]) -> Field:
     Field
 
     """
-    if isinstance(obstacles, Field):
+    # The protocol's isinstance test is slow: its answer is kept for the type.
+    kind = type(obstacles)
+    if kind in _FIELD_TYPES:
+        return obstacles
+    if not isinstance(obstacles, (np.ndarray, list, tuple)) and isinstance(obstacles, Field):
+        _FIELD_TYPES.add(kind)
         return obstacles
     from apf_dwa_planner.core.obstacles import DiscField     # it imports this module
     return DiscField.of(as_obstacles(obstacles))
