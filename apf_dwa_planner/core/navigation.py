@@ -219,18 +219,22 @@ class SightShortcuts:
         The navigation function's grid (its margin the plan's).
     exact : Shortcuts
         The field's tests, with the route's margin.
+    deadline : callable
+        Called before every fan; raises to stop.
 
     """
 
-    def __init__(self, grid: Grid, exact: Shortcuts) -> None:
+    def __init__(self, grid: Grid, exact: Shortcuts, deadline: Callable[[], None]) -> None:
         self.grid = grid
         self.exact = exact
+        self.deadline = deadline
         self.margin = exact.margin
         self.listed = exact.listed
         self.chains = exact.chains
 
     def fan(self, anchor: complex, targets: ComplexArray) -> BoolArray:
         """Which shortcuts ``anchor -> targets[k]`` pass the rectangle test."""
+        self.deadline()
         sight = np.array([self.grid.sight(anchor, t) for t in targets.tolist()], dtype=np.int8)
         clear = sight == 1
         doubt = np.flatnonzero(sight == 0)
@@ -445,7 +449,8 @@ class NavigationEscape:
         polyline = [polyline[i] for i in keep]
         # Then the best of what it kept, with the rectangle test (the cells first).
         array = np.array([[p.real, p.imag] for p in polyline])
-        tester = SightShortcuts(grid, self.field.shortcut_tester(self.margin + 1e-6))
+        tester = SightShortcuts(grid, self.field.shortcut_tester(self.margin + 1e-6),
+                                self.path.check_time)
         keep = shortcut_indices(array, self.field, tester.margin, 'optimal',
                                 self.path.deadline, tester)
         return [polyline[i] for i in keep]

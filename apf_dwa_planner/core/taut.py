@@ -35,6 +35,9 @@ CLEARANCE_SLACK = 1e-7
 MAX_ROUNDS = 200
 """Largest number of repairs (a disc added or dropped) before giving up."""
 
+CHECK_EVERY = 4
+"""Tangents and arcs tested between two looks at the clock."""
+
 TURN_TIE = 1e-9
 """Turns in rad closer than this are equal (discs in line) when a chain's contact is chosen."""
 
@@ -242,17 +245,21 @@ def _disc(index: DiscIndex, i: int, sense: int) -> Anchor:
     return (complex(index.centres[i]), float(index.radii[i]), sense, i)
 
 
-def _seed_anchors(vertices: Sequence[complex], index: DiscIndex) -> List[Anchor]:
+def _seed_anchors(vertices: Sequence[complex], index: DiscIndex,
+                  deadline: Optional[Callable[[], None]] = None) -> List[Anchor]:
     """
     Read the anchors of a clear polyline: what each bend wraps, and in which sense.
 
     A bend ``v_k`` wraps the inflated disc that cuts the shortcut ``v_{k-1} -> v_{k+1}``
     deepest: the legs of the bend keep clear of it, so it pokes into the bend's triangle
     from the shortcut and the string goes round it in the sense of the bend. A bend whose
-    shortcut no disc cuts wraps nothing and is dropped.
+    shortcut no disc cuts wraps nothing and is dropped. ``deadline`` is called every
+    :data:`CHECK_EVERY` bends.
     """
     anchors: List[Anchor] = [(vertices[0], 0.0, 0, -1)]
     for k in range(1, len(vertices) - 1):
+        if deadline is not None and k % CHECK_EVERY == 1:
+            deadline()
         before, here, after = vertices[k - 1], vertices[k], vertices[k + 1]
         turn = _turn(here - before, after - here)
         cut = index.deepest((before, after), ()) if turn != 0.0 else None
@@ -380,7 +387,7 @@ def taut_path(vertices: Sequence[complex], discs: Sequence[Tuple[complex, float]
     room = np.minimum(np.abs(centres - vertices[0]), np.abs(centres - vertices[-1])) - radii
     radii += np.clip(room, 0.0, CLEARANCE_SLACK)
     index = DiscIndex(centres, radii)
-    anchors = _seed_anchors(vertices, index)
+    anchors = _seed_anchors(vertices, index, deadline)
     tested: Dict[Tuple[Tuple[int, int], ...], Optional[Tuple[Any, ...]]] = {}
     for _ in range(MAX_ROUNDS):
         if deadline is not None:
@@ -395,7 +402,7 @@ def taut_path(vertices: Sequence[complex], discs: Sequence[Tuple[complex, float]
             for k in reversed(slack):
                 del anchors[k]
             continue
-        cut = _deepest_cut(anchors, legs, index, tested, vertices if chains else ())
+        cut = _deepest_cut(anchors, legs, index, tested, vertices if chains else (), deadline)
         if cut is None:
             out = [vertices[0]]
             for k in range(1, len(anchors) - 1):
@@ -417,13 +424,15 @@ def taut_path(vertices: Sequence[complex], discs: Sequence[Tuple[complex, float]
 def _deepest_cut(anchors: List[Anchor], legs: List[Tuple[complex, complex]],
                  index: DiscIndex,
                  tested: Dict[Tuple[Tuple[int, int], ...], Optional[Tuple[Any, ...]]],
-                 vertices: Sequence[complex] = ()) -> Optional[Tuple[int, int, int]]:
+                 vertices: Sequence[complex] = (),
+                 deadline: Optional[Callable[[], None]] = None) -> Optional[Tuple[int, int, int]]:
     """
     Return the disc that cuts a tangent or an arc deepest: (position, disc index, sense).
 
     The sense is 0 for a tangent (to be decided by the caller) and the arc's for an arc;
     ``None`` when nothing is cut. Given the seed's ``vertices`` (chains of discs), the disc
     of a tangent and its sense are those of :func:`_wrap` (its depth that of the deepest).
+    ``deadline`` is called every :data:`CHECK_EVERY` tangents or arcs tested.
     """
     best: Optional[Tuple[float, int, int, int]] = None
     keys = [(a[3], a[2]) for a in anchors]
@@ -431,6 +440,8 @@ def _deepest_cut(anchors: List[Anchor], legs: List[Tuple[complex, complex]],
     for k, (a, b) in enumerate(legs):
         key = (keys[k], keys[k + 1])
         if key not in tested:
+            if deadline is not None and len(tested) % CHECK_EVERY == 0:
+                deadline()
             tested[key] = (_wrap(anchors, k, a, b, index, vertices) if vertices
                            else index.deepest((a, b), (anchors[k][3], anchors[k + 1][3])))
         hit = tested[key]
@@ -440,6 +451,8 @@ def _deepest_cut(anchors: List[Anchor], legs: List[Tuple[complex, complex]],
         key = (keys[k - 1], keys[k], keys[k + 1])
         arrive, leave = legs[k - 1][1], legs[k][0]
         if key not in tested:
+            if deadline is not None and len(tested) % CHECK_EVERY == 0:
+                deadline()
             tested[key] = index.deepest([arrive] + _arc(anchors[k], arrive, leave) + [leave],
                                         (anchors[k][3],))
         hit = tested[key]
