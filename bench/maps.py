@@ -79,20 +79,24 @@ CLEARANCE_CAP = MARGIN + 0.05
 # --- planning --------------------------------------------------------------------------------
 
 def time_pair(prepared: PreparedMap, pair: MapPair, config: PlannerConfig, repeats: int
-              ) -> Tuple[PlanResult, float]:
-    """Plan ``pair`` ``repeats`` times (once when slower than 0.1 s); first result, min time."""
+              ) -> Tuple[PlanResult, float, float]:
+    """
+    Plan ``pair`` ``repeats`` times (once when slower than 0.1 s).
+
+    Returns the first result, the min time and the first run's time (s).
+    """
     first: Optional[PlanResult] = None
-    best = math.inf
+    best = once = math.inf
     for _ in range(max(1, repeats)):
         t0 = time.perf_counter()
         result = plan(pair.start, pair.goal, (), config, grid=prepared)
         best = min(best, time.perf_counter() - t0)
         if first is None:
-            first = result
+            first, once = result, best
         if best > targets.SLOW_RUN:
             break
     assert first is not None
-    return first, best
+    return first, best, once
 
 
 def segment_clearances(grid: OccupancyMap, path: np.ndarray) -> np.ndarray:
@@ -121,15 +125,18 @@ def plan_pairs(bench_maps: Sequence[BenchMap], config: PlannerConfig, repeats: i
     for bench_map in bench_maps:
         prepared = PreparedMap(bench_map.occupancy)
         if warm and bench_map.pairs:                 # the process's first plan: not timed
-            plan(bench_map.pairs[0].start, bench_map.pairs[0].goal, (), config, grid=prepared)
+            # (on a map of its own: the timed map starts without the grids plans keep)
+            plan(bench_map.pairs[0].start, bench_map.pairs[0].goal, (), config,
+                 grid=PreparedMap(bench_map.occupancy))
             warm = False
-        for pair in bench_map.pairs:
-            result, seconds = time_pair(prepared, pair, config, repeats)
+        for index, pair in enumerate(bench_map.pairs):
+            result, seconds, once = time_pair(prepared, pair, config, repeats)
             row: Dict[str, Any] = {
                 'name': pair.name, 'map': bench_map.spec.name, 'kind': pair.kind,
                 'start': pair.start, 'goal': pair.goal, 'reachable': pair.reachable,
                 'reference': pair.reference.length, 'status': result.status.value,
                 'time_ms': 1e3 * seconds, 'escapes': len(result.escapes),
+                'first_on_map': index == 0, 'once_ms': 1e3 * once,
                 'message': result.message, 'raw_path': result.raw_path,
                 'path_optimized': result.optimized_path,
                 'path_reference': pair.reference.path,
@@ -182,6 +189,10 @@ def evaluate(rows: Sequence[Dict[str, Any]], small: Optional[Dict[str, Any]],
     res['time_median_ms'], res['time_p95_ms'], res['time_max_ms'] = (
         st['median'], st['p95'], st['max'])
     res['time_worst'] = max(times, key=times.get) if times else ''
+    # The first plan on each map builds the grids later plans on it reuse (issue 16): its
+    # first run, apart.
+    st = stats(r['once_ms'] for r in rows if r['first_on_map'])
+    res['first_on_map_median_ms'], res['first_on_map_max_ms'] = st['median'], st['max']
     far = stats(r['time_ms'] for r in reach if r['kind'] == 'far')
     res['time_far_median_ms'], res['time_far_p95_ms'] = far['median'], far['p95']
     res['unreachable_statuses'] = dict(Counter(r['status'] for r in unreach))
@@ -244,6 +255,9 @@ def target_rows(res: Dict[str, Any]) -> List[List[str]]:
     add('plan time over reachable pairs, p95', 'time_p95_ms',
         f'{fmt(res["time_p95_ms"], 1)} ms (max {fmt(res["time_max_ms"], 1)}, '
         f'{res["time_worst"]})', '<= 200 ms')
+    add('first plan on each map (builds the navigation grid kept for the next), median', None,
+        f'{fmt(res["first_on_map_median_ms"], 1)} ms (max {fmt(res["first_on_map_max_ms"], 1)}'
+        f'; the times above are the min of the runs)', '-', None)
     sm = res['time_small_map']
     add('plan time on the 1,000 x 1,700 map, median / p95', None,
         f'{fmt(sm["median"], 1)} / {fmt(sm["p95"], 1)} ms ({sm["n"]} pairs)',
