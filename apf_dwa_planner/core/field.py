@@ -14,8 +14,8 @@ within ``skin`` of the last :meth:`Field.update`; array answers consider every o
 
 from __future__ import annotations
 
-from typing import (List, Optional, Protocol, runtime_checkable, Set, Tuple, TYPE_CHECKING,
-                    Union)
+from typing import (cast, List, Optional, Protocol, runtime_checkable, Set, Tuple,
+                    TYPE_CHECKING, Union)
 
 from apf_dwa_planner.core.geometry import as_obstacles
 from apf_dwa_planner.core.geometry import BoolArray
@@ -172,7 +172,7 @@ def as_field(obstacles: Union[Field, npt.ArrayLike]) -> Field:
     # The protocol's isinstance test is slow: its answer is kept for the type.
     kind = type(obstacles)
     if kind in _FIELD_TYPES:
-        return obstacles
+        return cast(Field, obstacles)
     if not isinstance(obstacles, (np.ndarray, list, tuple)) and isinstance(obstacles, Field):
         _FIELD_TYPES.add(kind)
         return obstacles

@@ -8,8 +8,8 @@ knows the whole floor, so the escape uses it, in the manner of the global dynami
 approach (Brock and Khatib 1999), whose goal term is a navigation function rather than the
 straight-line distance:
 
-* *Navigation function.* Over the conservative cells of the grid of
-  :mod:`~apf_dwa_planner.core.fallback` (cells of one ``step_size``, every segment between
+* *Navigation function.* Over the conservative cells of a grid of
+  :mod:`~apf_dwa_planner.core.cells` (cells of one ``step_size``, every segment between
   neighbours keeping ``safety_margin``), the distance to the goal along the map, NF1 of
   Latombe's book, by a wavefront from the cells that see the goal; its metric is octagonal
   (0.87 to 1 times the Euclidean length). The grid's cells and their flags are built at
@@ -19,8 +19,8 @@ straight-line distance:
   a window: the bounding box of the ellipse with foci at the robot and the goal that holds
   every path up to :data:`WINDOW_REACH` times their distance, grown to a lattice of
   :data:`WINDOW_SNAP` steps. Once the route is found, the window must hold every path as
-  long as the route (a shorter way round cannot leave it); else it grows to and the route
-  is found again. Where the window does not join the robot to the goal, a window for paths
+  long as the route (a shorter way round cannot leave it); else it grows to hold them and
+  the route is found again. Where the window does not join the robot to the goal, a window for paths
   twice as long is tried, then the whole map, unless the robot's or the goal's part of
   the optimistic cells lies within the window (:func:`~apf_dwa_planner.core.cells.sealed`):
   then the window decides, as the whole map would.
@@ -29,13 +29,12 @@ straight-line distance:
   room off the way), the run is cut back to that point: the raw path keeps no visit to a
   dead end.
 * *Route.* From the escape's start the robot walks the steepest descent of the navigation
-  function to the goal, pulled taut and walked in steps of ``step_size``. The pull is the
-  greedy pass of the ``'paper'`` shortening over the cells with the grid's line of sight
-  (:meth:`~apf_dwa_planner.core.cells.Grid.sight`: the next point is kept while every
-  cell on the way is firm, so the route keeps the margin with a micrometre to spare), then
-  the ``'optimal'`` shortening of what that kept with the rectangle test and that
-  micrometre (:class:`SightShortcuts`: the cells first, exact tests where they cannot
-  tell).
+  function to the goal, pulled taut and walked in steps of ``step_size``. The pull keeps,
+  from each point kept, a farthest point of the descent in the grid's line of sight (every
+  cell on the way firm, so the route keeps the margin with a micrometre to spare: found by
+  doubling, then halving, the step ahead), then the ``'optimal'`` shortening of what that
+  kept, with the rectangle test and that micrometre (the cells first, exact tests where they
+  cannot tell): :mod:`~apf_dwa_planner.core.navfunction`.
 * *Leave.* At every corner of the route a look-ahead of ``2 rho_0 / step_size`` APF steps is
   tried, as in the escape among circles. It ends the escape when it reaches the goal, or
   when it makes headway: at least a quarter of its length, ending :data:`HEADWAY` of its
@@ -44,6 +43,14 @@ straight-line distance:
   after a leave may still climb again; when the next local minimum lies no step lower than
   the last escape's start, the run is cut back to its lowest point (as from a dead end), so
   every escape starts at least a step lower than the one before and the walk ends.
+* *The route wins.* APF after a leave must not make the path worse than the route the leave
+  was checked against. At the next local minimum (the APF stretch since the leave followed
+  by the new route from there) and on the goal (the stretch alone), the APF way is compared
+  with the rest of that route: where the two go different ways round an obstacle (one lies
+  in the polygon they close, :meth:`~apf_dwa_planner.core.cells.Grid.encloses`) and the APF
+  way is the longer, the stretch is taken off the raw path back to the leave's corner and
+  the rest of the route is walked from there (later corners may leave again). The same way
+  round, APF stays even when its raw stretch is longer: the shortening pulls both alike.
 * *Verdicts.* When no cell next to the robot reaches the goal on the grid, a grid of half a
   step is tried. When that fails too, the optimistic grid (every cell a path could pass)
   decides: where it does not join the robot to the goal, ``NO_VALID_PATH`` (the goal, or
@@ -55,40 +62,37 @@ straight-line distance:
 
 from __future__ import annotations
 
-import cmath
 import math
-from typing import Callable, List, Optional, Tuple
+from typing import List, Optional, Tuple
 
 from apf_dwa_planner.core.apf import ApfWalker
 from apf_dwa_planner.core.apf import Run
 from apf_dwa_planner.core.apf import Stop
 from apf_dwa_planner.core.boundary import BoundaryEscape
-from apf_dwa_planner.core.cells import cell_path
 from apf_dwa_planner.core.cells import coarsened
 from apf_dwa_planner.core.cells import connected
-from apf_dwa_planner.core.cells import Flood
 from apf_dwa_planner.core.cells import Grid
 from apf_dwa_planner.core.cells import memo_grid
 from apf_dwa_planner.core.cells import sealed
 from apf_dwa_planner.core.fallback import entry_cells
 from apf_dwa_planner.core.fallback import grid_box
 from apf_dwa_planner.core.field import Box
-from apf_dwa_planner.core.field import Shortcuts
-from apf_dwa_planner.core.geometry import BoolArray
-from apf_dwa_planner.core.geometry import ComplexArray
-from apf_dwa_planner.core.geometry import FloatArray
 from apf_dwa_planner.core.geometry import TIE
 from apf_dwa_planner.core.ledger import Failure
 from apf_dwa_planner.core.ledger import xy
+from apf_dwa_planner.core.navfunction import Cell
+from apf_dwa_planner.core.navfunction import DETOUR
+from apf_dwa_planner.core.navfunction import Navigation
+from apf_dwa_planner.core.navfunction import pull
+from apf_dwa_planner.core.navfunction import route_length
+from apf_dwa_planner.core.navfunction import SightShortcuts
+from apf_dwa_planner.core.navfunction import window_box
 from apf_dwa_planner.core.result import Fallback
 from apf_dwa_planner.core.result import PlanStatus
 from apf_dwa_planner.core.result import Route
 from apf_dwa_planner.core.shortening import shortcut_indices
 from apf_dwa_planner.core.strategy import EscapeRecord
 import numpy as np
-
-DETOUR = 0.5
-"""Rise in m on the navigation function beyond which an APF run counts as a detour."""
 
 HEADWAY = 0.7
 """Share of its length by which a leave look-ahead must descend the navigation function."""
@@ -102,154 +106,6 @@ WINDOW_SNAP = 64
 
 WINDOW_REACH = 1.5
 """A first window holds the paths up to this many times the straight distance to the goal."""
-
-Cell = Tuple[int, int]
-
-
-def _length(corners: List[complex]) -> float:
-    """Return the length in m of the polyline through ``corners``."""
-    return sum(abs(b - a) for a, b in zip(corners, corners[1:]))
-
-
-class Navigation:
-    """
-    Distance to the goal along the map (NF1) over the conservative cells of a grid.
-
-    The wavefront from the goal grows on demand (:meth:`reach`): far enough to reach the
-    robot and :data:`DETOUR` beyond, which is all that the escape compares; cells beyond
-    count as not reached (``inf``), that is, as higher than anything compared.
-
-    Parameters
-    ----------
-    grid : Grid
-        The cells, with their conservative flags.
-    targets : list of (int, int)
-        Conservative cells joined to the goal by a clear segment.
-    deadline : callable
-        Called every few waves; raises to stop.
-
-    """
-
-    def __init__(self, grid: Grid, targets: List[Cell], deadline: Callable[[], None]
-                 ) -> None:
-        self.grid = grid
-        self.flood = Flood(grid.conservative, targets, octagonal=True)
-        self.deadline = deadline
-
-    def reach(self, sources: List[Cell]) -> List[Cell]:
-        """
-        Grow the flood to the first of ``sources`` and :data:`DETOUR` beyond it.
-
-        Returns the sources reached (empty when the flood ran out first: no way on the
-        conservative cells).
-        """
-        flood = self.flood
-        flood.grow(sources, deadline=self.deadline)
-        reached = [c for c in sources if flood.waves[c] >= 0]
-        if reached:
-            low = min(int(flood.waves[c]) for c in reached)
-            flood.grow(until=low + math.ceil(DETOUR / self.grid.cell) + 3,
-                       deadline=self.deadline)
-        return reached
-
-    def at(self, points: ComplexArray) -> FloatArray:
-        """Return the navigation function at the cells nearest to many points (m)."""
-        waves = self.flood.flat(*self.grid.indices(points))
-        return np.where(waves >= 0, waves * self.grid.cell, np.inf)
-
-    def value(self, p: complex) -> float:
-        """Return the navigation function at the cell nearest to ``p`` (m)."""
-        return float(self.at(np.array([p]))[0])
-
-    def cost(self, cell: Cell) -> float:
-        """Return the navigation function at a cell (m; ``inf`` where not reached)."""
-        waves = int(self.flood.waves[cell])
-        return waves * self.grid.cell if waves >= 0 else math.inf
-
-    def descent(self, source: Cell) -> List[Cell]:
-        """Cells from a reached ``source`` down to a target (steepest descent of the waves)."""
-        return cell_path(self.flood.waves, source)[::-1]
-
-
-def _pull(grid: Grid, polyline: List[complex], deadline: Callable[[], None]) -> List[int]:
-    """
-    Pull a polyline straight over the grid's firm cells: the indices of the points kept.
-
-    From each point kept, the next is the farthest in sight
-    (:meth:`~apf_dwa_planner.core.cells.Grid.sight` over firm cells) found by doubling the
-    step ahead until a point is out of sight, then halving the interval between the last in
-    sight and the first out of it (consecutive points are taken to be in sight, as the
-    cells of a descent are). The legs kept are in sight: they keep the grid's margin with a
-    micrometre to spare.
-    """
-    keep, last = [0], len(polyline) - 1
-    while keep[-1] < last:
-        deadline()
-        anchor = keep[-1]
-        seen, step = anchor + 1, 1
-        ahead = min(anchor + 2, last)
-        while ahead > seen and grid.sight(polyline[anchor], polyline[ahead]) == 1:
-            seen = ahead
-            step *= 2
-            ahead = min(anchor + 1 + step, last)
-        while ahead - seen > 1:                     # seen in sight, ahead not
-            middle = (seen + ahead) // 2
-            if grid.sight(polyline[anchor], polyline[middle]) == 1:
-                seen = middle
-            else:
-                ahead = middle
-        keep.append(seen)
-    return keep
-
-
-class SightShortcuts:
-    """
-    The route's shortcut tests: the grid's line of sight first, the rectangle test after.
-
-    A shortcut over firm cells keeps the margin by
-    :data:`~apf_dwa_planner.core.cells.FIRM` more at every point, so it passes the
-    rectangle test with the route's micrometre to spare; one through a cell that is not
-    optimistic comes closer than the margin to an obstacle and fails it (the route's points
-    keep the margin) (:meth:`~apf_dwa_planner.core.cells.Grid.sight`). Only the others are
-    tested exactly: the answers are those of the exact tests.
-
-    Parameters
-    ----------
-    grid : Grid
-        The navigation function's grid (its margin the plan's).
-    exact : Shortcuts
-        The field's tests, with the route's margin.
-    deadline : callable
-        Called before every fan; raises to stop.
-
-    """
-
-    def __init__(self, grid: Grid, exact: Shortcuts, deadline: Callable[[], None]) -> None:
-        self.grid = grid
-        self.exact = exact
-        self.deadline = deadline
-        self.margin = exact.margin
-        self.listed = exact.listed
-        self.chains = exact.chains
-
-    def fan(self, anchor: complex, targets: ComplexArray) -> BoolArray:
-        """Which shortcuts ``anchor -> targets[k]`` pass the rectangle test."""
-        self.deadline()
-        sight = np.array([self.grid.sight(anchor, t) for t in targets.tolist()], dtype=np.int8)
-        clear = sight == 1
-        doubt = np.flatnonzero(sight == 0)
-        if len(doubt):
-            clear[doubt] = self.exact.fan(anchor, targets[doubt])
-        return clear
-
-    def keep_near(self, points: List[complex], slack: float) -> None:
-        """List the obstacles near ``points`` (the exact tests')."""
-        self.exact.keep_near(points, slack)
-        self.listed = self.exact.listed
-
-    def verify(self, path: FloatArray) -> bool:
-        """Whether every segment of ``path`` passes the contract's test (exactly)."""
-        return self.exact.verify(path)
 
 
 class NavigationEscape:
@@ -318,20 +174,8 @@ class NavigationEscape:
         step = self.step
         if (full[2] - full[0]) * (full[3] - full[1]) <= WINDOW_CELLS * step * step:
             return None
-        goal = self.goal
-        half = 0.5 * max(length, abs(goal - q))
-        focus = 0.5 * abs(goal - q)
-        minor = math.sqrt(max(half * half - focus * focus, 0.0))
-        angle = cmath.phase(goal - q) if goal != q else 0.0
-        ex = math.hypot(half * math.cos(angle), minor * math.sin(angle))
-        ey = math.hypot(half * math.sin(angle), minor * math.cos(angle))
-        centre = 0.5 * (q + goal)
-        pad = self.margin + 4.0 * step
-        snap = WINDOW_SNAP * step
-        box = (max(full[0], math.floor((centre.real - ex - pad) / snap) * snap),
-               max(full[1], math.floor((centre.imag - ey - pad) / snap) * snap),
-               min(full[2], math.ceil((centre.real + ex + pad) / snap) * snap),
-               min(full[3], math.ceil((centre.imag + ey + pad) / snap) * snap))
+        box = window_box(q, self.goal, length, full, self.margin + 4.0 * step,
+                         WINDOW_SNAP * step)
         return None if box == full else box
 
     def _holds(self, q: complex, length: float) -> bool:
@@ -445,7 +289,7 @@ class NavigationEscape:
         grid = navigation.grid
         source = min(sources, key=lambda c: navigation.cost(c) + abs(grid.centre(*c) - q))
         polyline = [q] + [grid.centre(*c) for c in navigation.descent(source)] + [self.goal]
-        keep = _pull(grid, polyline, self.path.check_time)
+        keep = pull(grid, polyline, self.path.check_time)
         polyline = [polyline[i] for i in keep]
         # Then the best of what it kept, with the rectangle test (the cells first).
         array = np.array([[p.real, p.imag] for p in polyline])
@@ -469,7 +313,7 @@ class NavigationEscape:
                 return None
             navigation, sources = entry
             corners = self._route(navigation, q, sources)
-            length = _length(corners)
+            length = route_length(corners)
             if self._holds(q, length):
                 return navigation, corners
             wanted = self._window(q, length)
@@ -532,7 +376,7 @@ class NavigationEscape:
         index, rest, length = self.left
         path = self.path
         stretch = path.points[index:]
-        if path.length_after(index) + _length(onwards) <= length:
+        if path.length_after(index) + route_length(onwards) <= length:
             self.left = None
             return False
         loop = np.array(stretch + onwards[1:] + rest[::-1][1:-1], dtype=np.complex128)
@@ -556,7 +400,7 @@ class NavigationEscape:
             if found is not None:
                 record.end = self.apf_start = len(path) - 1
                 rest = corners[k + 1:]
-                self.left = (record.end, rest, _length(rest))
+                self.left = (record.end, rest, route_length(rest))
                 return found
         return None
 

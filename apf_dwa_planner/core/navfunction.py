@@ -1,0 +1,199 @@
+"""
+The navigation function of a map's escape: NF1 over a grid, its pulled route, its window.
+
+:class:`Navigation` is the distance to the goal along the grid's conservative cells (a
+wavefront from the cells that see the goal, grown on demand); :func:`pull` pulls a descent
+of it straight over the grid's firm cells, and :class:`SightShortcuts` gives the route's
+shortcut tests (the cells first, exact tests where they cannot tell); :func:`window_box`
+is the part of a large map that holds every path up to a length. The escape that uses them
+is :mod:`~apf_dwa_planner.core.navigation`.
+"""
+
+from __future__ import annotations
+
+import cmath
+import math
+from typing import Callable, List, Tuple
+
+from apf_dwa_planner.core.cells import cell_path
+from apf_dwa_planner.core.cells import Flood
+from apf_dwa_planner.core.cells import Grid
+from apf_dwa_planner.core.field import Box
+from apf_dwa_planner.core.field import Shortcuts
+from apf_dwa_planner.core.geometry import BoolArray
+from apf_dwa_planner.core.geometry import ComplexArray
+from apf_dwa_planner.core.geometry import FloatArray
+import numpy as np
+
+DETOUR = 0.5
+"""Rise in m on the navigation function beyond which an APF run counts as a detour."""
+
+Cell = Tuple[int, int]
+
+
+def window_box(q: complex, goal: complex, length: float, full: Box, pad: float, snap: float
+               ) -> Box:
+    """
+    Return the part of ``full`` that holds every path from ``q`` to ``goal`` of ``length``.
+
+    The bounding box of the ellipse with foci ``q`` and ``goal`` whose points lie ``length``
+    away from both together (no such path leaves it), grown by ``pad`` and then to
+    multiples of ``snap`` (m), cut to ``full``.
+    """
+    half = 0.5 * max(length, abs(goal - q))
+    focus = 0.5 * abs(goal - q)
+    minor = math.sqrt(max(half * half - focus * focus, 0.0))
+    angle = cmath.phase(goal - q) if goal != q else 0.0
+    ex = math.hypot(half * math.cos(angle), minor * math.sin(angle))
+    ey = math.hypot(half * math.sin(angle), minor * math.cos(angle))
+    centre = 0.5 * (q + goal)
+    return (max(full[0], math.floor((centre.real - ex - pad) / snap) * snap),
+            max(full[1], math.floor((centre.imag - ey - pad) / snap) * snap),
+            min(full[2], math.ceil((centre.real + ex + pad) / snap) * snap),
+            min(full[3], math.ceil((centre.imag + ey + pad) / snap) * snap))
+
+
+def route_length(corners: List[complex]) -> float:
+    """Return the length in m of the polyline through ``corners``."""
+    return sum(abs(b - a) for a, b in zip(corners, corners[1:]))
+
+
+class Navigation:
+    """
+    Distance to the goal along the map (NF1) over the conservative cells of a grid.
+
+    The wavefront from the goal grows on demand (:meth:`reach`): far enough to reach the
+    robot and :data:`DETOUR` beyond, which is all that the escape compares; cells beyond
+    count as not reached (``inf``), that is, as higher than anything compared.
+
+    Parameters
+    ----------
+    grid : Grid
+        The cells, with their conservative flags.
+    targets : list of (int, int)
+        Conservative cells joined to the goal by a clear segment.
+    deadline : callable
+        Called every few waves; raises to stop.
+
+    """
+
+    def __init__(self, grid: Grid, targets: List[Cell], deadline: Callable[[], None]
+                 ) -> None:
+        self.grid = grid
+        self.flood = Flood(grid.conservative, targets, octagonal=True)
+        self.deadline = deadline
+
+    def reach(self, sources: List[Cell]) -> List[Cell]:
+        """
+        Grow the flood to the first of ``sources`` and :data:`DETOUR` beyond it.
+
+        Returns the sources reached (empty when the flood ran out first: no way on the
+        conservative cells).
+        """
+        flood = self.flood
+        flood.grow(sources, deadline=self.deadline)
+        reached = [c for c in sources if flood.waves[c] >= 0]
+        if reached:
+            low = min(int(flood.waves[c]) for c in reached)
+            flood.grow(until=low + math.ceil(DETOUR / self.grid.cell) + 3,
+                       deadline=self.deadline)
+        return reached
+
+    def at(self, points: ComplexArray) -> FloatArray:
+        """Return the navigation function at the cells nearest to many points (m)."""
+        waves = self.flood.flat(*self.grid.indices(points))
+        return np.where(waves >= 0, waves * self.grid.cell, np.inf)
+
+    def value(self, p: complex) -> float:
+        """Return the navigation function at the cell nearest to ``p`` (m)."""
+        return float(self.at(np.array([p]))[0])
+
+    def cost(self, cell: Cell) -> float:
+        """Return the navigation function at a cell (m; ``inf`` where not reached)."""
+        waves = int(self.flood.waves[cell])
+        return waves * self.grid.cell if waves >= 0 else math.inf
+
+    def descent(self, source: Cell) -> List[Cell]:
+        """Cells from a reached ``source`` down to a target (steepest descent of the waves)."""
+        return cell_path(self.flood.waves, source)[::-1]
+
+
+def pull(grid: Grid, polyline: List[complex], deadline: Callable[[], None]) -> List[int]:
+    """
+    Pull a polyline straight over the grid's firm cells: the indices of the points kept.
+
+    From each point kept, the next is the farthest in sight
+    (:meth:`~apf_dwa_planner.core.cells.Grid.sight` over firm cells) found by doubling the
+    step ahead until a point is out of sight, then halving the interval between the last in
+    sight and the first out of it (consecutive points are taken to be in sight, as the
+    cells of a descent are). The legs kept are in sight: they keep the grid's margin with a
+    micrometre to spare.
+    """
+    keep, last = [0], len(polyline) - 1
+    while keep[-1] < last:
+        deadline()
+        anchor = keep[-1]
+        seen, step = anchor + 1, 1
+        ahead = min(anchor + 2, last)
+        while ahead > seen and grid.sight(polyline[anchor], polyline[ahead]) == 1:
+            seen = ahead
+            step *= 2
+            ahead = min(anchor + 1 + step, last)
+        while ahead - seen > 1:                     # seen in sight, ahead not
+            middle = (seen + ahead) // 2
+            if grid.sight(polyline[anchor], polyline[middle]) == 1:
+                seen = middle
+            else:
+                ahead = middle
+        keep.append(seen)
+    return keep
+
+
+class SightShortcuts:
+    """
+    The route's shortcut tests: the grid's line of sight first, the rectangle test after.
+
+    A shortcut over firm cells keeps the margin by
+    :data:`~apf_dwa_planner.core.cells.FIRM` more at every point, so it passes the
+    rectangle test with the route's micrometre to spare; one through a cell that is not
+    optimistic comes closer than the margin to an obstacle and fails it (the route's points
+    keep the margin) (:meth:`~apf_dwa_planner.core.cells.Grid.sight`). Only the others are
+    tested exactly: the answers are those of the exact tests.
+
+    Parameters
+    ----------
+    grid : Grid
+        The navigation function's grid (its margin the plan's).
+    exact : Shortcuts
+        The field's tests, with the route's margin.
+    deadline : callable
+        Called before every fan; raises to stop.
+
+    """
+
+    def __init__(self, grid: Grid, exact: Shortcuts, deadline: Callable[[], None]) -> None:
+        self.grid = grid
+        self.exact = exact
+        self.deadline = deadline
+        self.margin = exact.margin
+        self.listed = exact.listed
+        self.chains = exact.chains
+
+    def fan(self, anchor: complex, targets: ComplexArray) -> BoolArray:
+        """Which shortcuts ``anchor -> targets[k]`` pass the rectangle test."""
+        self.deadline()
+        sight = np.array([self.grid.sight(anchor, t) for t in targets.tolist()], dtype=np.int8)
+        clear = sight == 1
+        doubt = np.flatnonzero(sight == 0)
+        if len(doubt):
+            clear[doubt] = self.exact.fan(anchor, targets[doubt])
+        return clear
+
+    def keep_near(self, points: List[complex], slack: float) -> None:
+        """List the obstacles near ``points`` (the exact tests')."""
+        self.exact.keep_near(points, slack)
+        self.listed = self.exact.listed
+
+    def verify(self, path: FloatArray) -> bool:
+        """Whether every segment of ``path`` passes the contract's test (exactly)."""
+        return self.exact.verify(path)
