@@ -197,51 +197,6 @@ class Grid:
                 worst = flag
         return 1 if worst == 2 else 0
 
-    def encloses(self, loop: npt.NDArray[np.complex128]) -> bool:
-        """
-        Whether a cell that is not optimistic has its centre inside a closed polygon.
-
-        Inside by the even-odd rule: a centre is inside when a ray from it towards ``-x``
-        crosses the polygon's edges an odd number of times (an edge counts for the rows in
-        ``[min(y), max(y))`` of its ends). When the polygon is made of two paths that keep
-        the margin, such a cell is near an obstacle that lies inside too (the paths cannot
-        cross what keeps it within the margin): the two go different ways round it.
-
-        Parameters
-        ----------
-        loop : ndarray of complex, shape (K,)
-            The polygon's vertices in m (closed from the last back to the first).
-
-        Returns
-        -------
-        bool
-
-        """
-        if len(loop) < 3:
-            return False
-        a = loop
-        b = np.roll(loop, -1)
-        y0, y1 = np.minimum(a.imag, b.imag), np.maximum(a.imag, b.imag)
-        # Rows whose centre line y = ys[r] each edge crosses: y0 <= ys[r] < y1.
-        r0 = np.searchsorted(self.ys, y0, 'left')
-        r1 = np.searchsorted(self.ys, y1, 'left')
-        count = r1 - r0
-        edge = np.repeat(np.arange(len(a)), count)
-        row = r0[edge] + (np.arange(len(edge)) - np.repeat(np.cumsum(count) - count, count))
-        if len(row) == 0:
-            return False
-        ya, yb = a.imag[edge], b.imag[edge]
-        x = a.real[edge] + (self.ys[row] - ya) * (b.real[edge] - a.real[edge]) / (yb - ya)
-        col = np.searchsorted(self.xs, x, 'right')        # first centre right of the crossing
-        low_r, high_r = int(row.min()), int(row.max()) + 1
-        low_c, high_c = int(col.min()), min(int(col.max()), self.cols)
-        if high_c <= low_c:
-            return False
-        flips = np.zeros((high_r - low_r, high_c - low_c + 1), dtype=np.int32)
-        np.add.at(flips, (row - low_r, np.minimum(col, high_c) - low_c), 1)
-        inside = (np.cumsum(flips, axis=1)[:, :-1] & 1).astype(bool)
-        return bool((inside & ~self.optimistic[low_r:high_r, low_c:high_c]).any())
-
 
 def memo_grid(field: Field, box: Box, cell: float, margin: float,
               deadline: Optional[Callable[[], None]] = None) -> Grid:

@@ -5,7 +5,8 @@ The navigation function of a map's escape: NF1 over a grid, its pulled route, it
 wavefront from the cells that see the goal, grown on demand); :func:`pull` pulls a descent
 of it straight over the grid's firm cells, and :class:`SightShortcuts` gives the route's
 shortcut tests (the cells first, exact tests where they cannot tell); :func:`window_box`
-is the part of a large map that holds every path up to a length. The escape that uses them
+is the part of a large map that holds every path up to a length, and :func:`encloses`
+tells whether two paths go different ways round an obstacle. The escape that uses them
 is :mod:`~apf_dwa_planner.core.navigation`.
 """
 
@@ -197,3 +198,51 @@ class SightShortcuts:
     def verify(self, path: FloatArray) -> bool:
         """Whether every segment of ``path`` passes the contract's test (exactly)."""
         return self.exact.verify(path)
+
+
+def encloses(grid: Grid, loop: ComplexArray) -> bool:
+    """
+    Whether a cell that is not optimistic has its centre inside a closed polygon.
+
+    Inside by the even-odd rule: a centre is inside when a ray from it towards ``-x``
+    crosses the polygon's edges an odd number of times (an edge counts for the rows in
+    ``[min(y), max(y))`` of its ends). When the polygon is made of two paths that keep
+    the margin, such a cell is near an obstacle that lies inside too (the paths cannot
+    cross what keeps it within the margin): the two go different ways round it.
+
+    Parameters
+    ----------
+    grid : Grid
+        The cells.
+    loop : ndarray of complex, shape (K,)
+        The polygon's vertices in m (closed from the last back to the first).
+
+    Returns
+    -------
+    bool
+
+    """
+    if len(loop) < 3:
+        return False
+    a = loop
+    b = np.roll(loop, -1)
+    y0, y1 = np.minimum(a.imag, b.imag), np.maximum(a.imag, b.imag)
+    # Rows whose centre line y = ys[r] each edge crosses: y0 <= ys[r] < y1.
+    r0 = np.searchsorted(grid.ys, y0, 'left')
+    r1 = np.searchsorted(grid.ys, y1, 'left')
+    count = r1 - r0
+    edge = np.repeat(np.arange(len(a)), count)
+    row = r0[edge] + (np.arange(len(edge)) - np.repeat(np.cumsum(count) - count, count))
+    if len(row) == 0:
+        return False
+    ya, yb = a.imag[edge], b.imag[edge]
+    x = a.real[edge] + (grid.ys[row] - ya) * (b.real[edge] - a.real[edge]) / (yb - ya)
+    col = np.searchsorted(grid.xs, x, 'right')        # first centre right of the crossing
+    low_r, high_r = int(row.min()), int(row.max()) + 1
+    low_c, high_c = int(col.min()), min(int(col.max()), grid.cols)
+    if high_c <= low_c:
+        return False
+    flips = np.zeros((high_r - low_r, high_c - low_c + 1), dtype=np.int32)
+    np.add.at(flips, (row - low_r, np.minimum(col, high_c) - low_c), 1)
+    inside = (np.cumsum(flips, axis=1)[:, :-1] & 1).astype(bool)
+    return bool((inside & ~grid.optimistic[low_r:high_r, low_c:high_c]).any())

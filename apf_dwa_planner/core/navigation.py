@@ -20,10 +20,11 @@ straight-line distance:
   every path up to :data:`WINDOW_REACH` times their distance, grown to a lattice of
   :data:`WINDOW_SNAP` steps. Once the route is found, the window must hold every path as
   long as the route (a shorter way round cannot leave it); else it grows to hold them and
-  the route is found again. Where the window does not join the robot to the goal, a window for paths
-  twice as long is tried, then the whole map, unless the robot's or the goal's part of
-  the optimistic cells lies within the window (:func:`~apf_dwa_planner.core.cells.sealed`):
-  then the window decides, as the whole map would.
+  the route is found again. Where the window does not join the robot to the goal, a
+  window for paths twice as long is tried, then the whole map, unless the robot's or the
+  goal's part of the optimistic cells lies within the window
+  (:func:`~apf_dwa_planner.core.cells.sealed`): then the window decides, as the whole map
+  would.
 * *Cut back from dead ends.* Where an APF run reached its local minimum after going more
   than :data:`DETOUR` m up the navigation function from its best point (into a dead end, a
   room off the way), the run is cut back to that point: the raw path keeps no visit to a
@@ -47,7 +48,7 @@ straight-line distance:
   was checked against. At the next local minimum (the APF stretch since the leave followed
   by the new route from there) and on the goal (the stretch alone), the APF way is compared
   with the rest of that route: where the two go different ways round an obstacle (one lies
-  in the polygon they close, :meth:`~apf_dwa_planner.core.cells.Grid.encloses`) and the APF
+  in the polygon they close, :func:`~apf_dwa_planner.core.navfunction.encloses`) and the APF
   way is the longer, the stretch is taken off the raw path back to the leave's corner and
   the rest of the route is walked from there (later corners may leave again). The same way
   round, APF stays even when its raw stretch is longer: the shortening pulls both alike.
@@ -82,6 +83,7 @@ from apf_dwa_planner.core.ledger import Failure
 from apf_dwa_planner.core.ledger import xy
 from apf_dwa_planner.core.navfunction import Cell
 from apf_dwa_planner.core.navfunction import DETOUR
+from apf_dwa_planner.core.navfunction import encloses
 from apf_dwa_planner.core.navfunction import Navigation
 from apf_dwa_planner.core.navfunction import pull
 from apf_dwa_planner.core.navfunction import route_length
@@ -367,7 +369,7 @@ class NavigationEscape:
         The APF stretch since the last leave, followed by ``onwards`` (the new route from its
         end; nothing on the goal), is compared with the rest of the route that the leave
         was checked against. When the two go different ways round an obstacle (one lies in
-        the polygon they close, :meth:`~apf_dwa_planner.core.cells.Grid.encloses`) and the
+        the polygon they close, :func:`~apf_dwa_planner.core.navfunction.encloses`) and the
         APF way is the longer, the stretch is taken off the raw path, back to the leave's
         corner; the caller walks the rest of the old route from there.
         """
@@ -380,7 +382,7 @@ class NavigationEscape:
             self.left = None
             return False
         loop = np.array(stretch + onwards[1:] + rest[::-1][1:-1], dtype=np.complex128)
-        if not grid.encloses(loop):
+        if not encloses(grid, loop):
             self.left = None
             return False
         path.drop_after(index)

@@ -19,6 +19,7 @@ from apf_dwa_planner.core.grid import OccupancyMap
 from apf_dwa_planner.core.grid import PreparedMap
 from apf_dwa_planner.core.gridfield import GridField
 from apf_dwa_planner.core.ledger import RawPath
+from apf_dwa_planner.core.navfunction import encloses
 from apf_dwa_planner.core.navigation import NavigationEscape
 from apf_dwa_planner.core.navigation import WINDOW_CELLS
 from apf_dwa_planner.core.taut import DiscIndex
@@ -98,15 +99,15 @@ def test_a_polygon_encloses_the_cells_that_are_not_optimistic_inside_it():
     grid = lattice(30, 40, optimistic, optimistic)
     around = np.array([15 + 5j, 28 + 5j, 28 + 20j, 15 + 20j])
     beside = np.array([2 + 2j, 12 + 2j, 12 + 25j, 2 + 25j])
-    assert grid.encloses(around)
-    assert not grid.encloses(beside)
+    assert encloses(grid, around)
+    assert not encloses(grid, beside)
     # Two paths round the obstacle, one either side, close a polygon holding it; two on one
     # side do not.
     below = [10 + 12j, 21 + 5j, 32 + 12j]
     above = [32 + 12j, 21 + 20j, 10 + 12j]
     under = [32 + 12j, 21 + 7j, 10 + 12j]
-    assert grid.encloses(np.array(below + above[1:-1]))
-    assert not grid.encloses(np.array(below + under[1:-1]))
+    assert encloses(grid, np.array(below + above[1:-1]))
+    assert not encloses(grid, np.array(below + under[1:-1]))
 
 
 def test_navigation_grids_are_kept_with_the_map_and_give_the_same_plans():
