@@ -255,9 +255,6 @@ def target_rows(res: Dict[str, Any]) -> List[List[str]]:
     add('plan time over reachable pairs, p95', 'time_p95_ms',
         f'{fmt(res["time_p95_ms"], 1)} ms (max {fmt(res["time_max_ms"], 1)}, '
         f'{res["time_worst"]})', '<= 200 ms')
-    add('first plan on each map (builds the navigation grid kept for the next), median', None,
-        f'{fmt(res["first_on_map_median_ms"], 1)} ms (max {fmt(res["first_on_map_max_ms"], 1)}'
-        f'; the times above are the min of the runs)', '-', None)
     sm = res['time_small_map']
     add('plan time on the 1,000 x 1,700 map, median / p95', None,
         f'{fmt(sm["median"], 1)} / {fmt(sm["p95"], 1)} ms ({sm["n"]} pairs)',
@@ -381,6 +378,10 @@ def run(quick: bool = False, out: Optional[Path] = None, seed: int = 0, repeats:
                   fmt(m['raw']['max']), fmt(m['time_ms']['median'], 1),
                   fmt(m['time_ms']['p95'], 1), fmt(m['unreachable_ms']['max'], 1),
                   fmt(m['escapes_mean'], 2)] for m in res['maps']]))
+    print(f'first plan on each map (it builds the navigation grid that later plans on the map '
+          f'reuse; the plan times are the min of {repeats} runs): median '
+          f'{fmt(res["first_on_map_median_ms"], 1)} ms, max {fmt(res["first_on_map_max_ms"], 1)}'
+          f' ms')
     for label, figures in (('1,000 x 1,700', small), ('large', big)):
         if figures:
             print(f'{label} map {figures["size"][0]} x {figures["size"][1]}: conversion '
