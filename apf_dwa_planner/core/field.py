@@ -14,13 +14,18 @@ within ``skin`` of the last :meth:`Field.update`; array answers consider every o
 
 from __future__ import annotations
 
-from typing import List, Optional, Protocol, runtime_checkable, Tuple, Union
+from typing import (cast, List, Optional, Protocol, runtime_checkable, Set, Tuple,
+                    TYPE_CHECKING, Union)
 
 from apf_dwa_planner.core.geometry import as_obstacles
 from apf_dwa_planner.core.geometry import BoolArray
 from apf_dwa_planner.core.geometry import ComplexArray
 from apf_dwa_planner.core.geometry import FloatArray
+import numpy as np
 import numpy.typing as npt
+
+if TYPE_CHECKING:  # grid.py does not import this module; only the type is named
+    from apf_dwa_planner.core.grid import Memo
 
 Arc = Tuple[float, float]
 """An open arc of blocked directions: (centre angle, half-width), in rad."""
@@ -39,11 +44,15 @@ class Shortcuts(Protocol):
         The rectangle half-width in m.
     listed : list of (complex, float)
         The obstacles (centres and radii in m) that :meth:`keep_near` listed.
+    chains : bool
+        Whether the obstacles come as chains of many small discs (a map's cells), which the
+        taut pull wraps by their contacts (:func:`~apf_dwa_planner.core.taut.taut_path`).
 
     """
 
     margin: float
     listed: List[Tuple[complex, float]]
+    chains: bool
 
     def fan(self, anchor: complex, targets: ComplexArray) -> BoolArray:
         """Which shortcuts ``anchor -> targets[k]`` pass the rectangle test (eqs. 7-14)."""
@@ -109,8 +118,15 @@ class Field(Protocol):
     def clearances(self, points: ComplexArray) -> FloatArray:
         """Clearances in m of many points near the anchor, shape (K,) (the score's dist)."""
 
-    def global_clearance(self, points: FloatArray) -> FloatArray:
-        """Exact clearance in m of points, shape (K, 2), against every obstacle."""
+    def global_clearance(self, points: FloatArray, exact_below: Optional[float] = None
+                         ) -> FloatArray:
+        """
+        Clearance in m of points, shape (K, 2), against every obstacle.
+
+        Exact (a map's: exact below the field's reach); with ``exact_below``, values at or
+        above it may be lower bounds at least as large, so that a comparison with a bound
+        up to ``exact_below`` is answered as by the exact values.
+        """
 
     def segments_clear(self, start: FloatArray, end: FloatArray, margin: float) -> BoolArray:
         """Rectangle test (eqs. 7-14) of every segment, shape (S, 2), against everything."""
@@ -124,6 +140,18 @@ class Field(Protocol):
 
     def shortcut_tester(self, margin: float) -> Shortcuts:
         """Return the shortening's questions for these obstacles and ``margin``."""
+
+    def memo(self) -> Optional['Memo']:
+        """
+        Return the store of what plans derive from these obstacles, or ``None``.
+
+        A prepared map's store (:attr:`~apf_dwa_planner.core.grid.PreparedMap.memo`) when
+        the obstacles are that map alone; ``None`` when they are made for one plan.
+        """
+
+
+_FIELD_TYPES: Set[type] = set()
+"""Types whose instances were found to be fields."""
 
 
 def as_field(obstacles: Union[Field, npt.ArrayLike]) -> Field:
@@ -141,7 +169,12 @@ def as_field(obstacles: Union[Field, npt.ArrayLike]) -> Field:
     Field
 
     """
-    if isinstance(obstacles, Field):
+    # The protocol's isinstance test is slow: its answer is kept for the type.
+    kind = type(obstacles)
+    if kind in _FIELD_TYPES:
+        return cast(Field, obstacles)
+    if not isinstance(obstacles, (np.ndarray, list, tuple)) and isinstance(obstacles, Field):
+        _FIELD_TYPES.add(kind)
         return obstacles
     from apf_dwa_planner.core.obstacles import DiscField     # it imports this module
     return DiscField.of(as_obstacles(obstacles))

@@ -18,17 +18,16 @@ from apf_dwa_planner.core.forces import repulsive_magnitude
 from apf_dwa_planner.core.forces import repulsive_potential_term
 from apf_dwa_planner.core.geometry import BoolArray
 from apf_dwa_planner.core.geometry import ComplexArray
-from apf_dwa_planner.core.geometry import fan_clear
 from apf_dwa_planner.core.geometry import FloatArray
+from apf_dwa_planner.core.grid import Memo
 from apf_dwa_planner.core.grid import PreparedMap
+from apf_dwa_planner.core.mapexact import exact_clearance
+from apf_dwa_planner.core.mapexact import MapSegments
 from apf_dwa_planner.core.obstacles import disc_arcs_pair
 from apf_dwa_planner.core.obstacles import DiscField
 from apf_dwa_planner.core.obstacles import DiscShortcuts
 import numpy as np
 import numpy.typing as npt
-
-TILE_CELLS = 16
-"""Side in cells of the tiles in which exact clearances of many points are computed."""
 
 REPULSION_DEPTH = 0.25
 """Depth, in cells, of a drawn edge's nearest occupied centre inside the edge (calibrated)."""
@@ -52,16 +51,21 @@ class GridField:
     safety_reach : float
         Surface distance in m within which the discs of the map's cells are listed for the
         exact tests of steps and arcs (the follower's look-ahead plus the margin).
+    step_reach : float, optional
+        Clearance in m below which :meth:`probe` is exact (``safety_reach`` when omitted).
+        The walk compares a step's clearance with the margin plus a step only, so beyond
+        that the bound of the distance transform serves it as well as the exact value.
 
     """
 
     def __init__(self, prepared: PreparedMap, reach: float, skin: float, circles: FloatArray,
-                 safety_reach: float) -> None:
+                 safety_reach: float, step_reach: Optional[float] = None) -> None:
         grid = prepared.grid
         self.grid = grid
         self.reach = reach
         self.skin = skin
         self.safety_reach = safety_reach
+        self.step_reach = safety_reach if step_reach is None else min(step_reach, safety_reach)
         self.h = grid.resolution
         self.disc_radius = grid.resolution * math.sqrt(0.5)
         # rho of the repulsion: the distance to the nearest occupied centre less a quarter
@@ -69,6 +73,7 @@ class GridField:
         self._rho_shift = self.disc_radius - REPULSION_DEPTH * grid.resolution
         self.circles = DiscField(circles, reach, skin)
         self.obstacles = circles            # the circles; the map is ``grid``
+        self._memo = prepared.memo if len(circles) == 0 else None
         self._occupied = prepared.occupied
         self._boundary = prepared.boundary
         self._distance = prepared.distance
@@ -81,6 +86,10 @@ class GridField:
         self._to_world = complex(math.cos(yaw), math.sin(yaw))
         self.anchor = complex(math.inf, math.inf)
         self.near: List[Tuple[complex, float]] = []
+        self._segments = MapSegments(prepared.distance, prepared.nearest_row,
+                                     prepared.nearest_col, prepared.boundary, self.h,
+                                     self.disc_radius, prepared.rounding, self._origin,
+                                     self._to_map, self._to_world)
 
     # --- cells ---------------------------------------------------------------------------
 
@@ -211,12 +220,17 @@ class GridField:
         return self.probe(q, k_rep, inv_rho_0)[1]
 
     def probe(self, p: complex, k_rep: float, inv_rho_0: float) -> Tuple[float, complex]:
-        """Clearance of ``p`` (as :meth:`clearance`) and the repulsive force there."""
+        """
+        Clearance of ``p`` and the repulsive force there.
+
+        The clearance is exact where it is below ``step_reach``, else a lower bound (at
+        least ``step_reach``).
+        """
         lower, upper, towards = self._map_clearance(p)
         rho = upper + self._rho_shift
         force = -repulsive_magnitude(rho, k_rep, inv_rho_0) * towards if towards else 0j
         circles, circle_force = self.circles.probe(p, k_rep, inv_rho_0)
-        value = lower if lower >= self.safety_reach else self._exact_map_clearance(p, upper)
+        value = lower if lower >= self.step_reach else self._exact_map_clearance(p, upper)
         return min(value, circles, self.reach), force + circle_force
 
     def repulsive_potential(self, q: complex, k_rep: float, inv_rho_0: float) -> float:
@@ -297,6 +311,10 @@ class GridField:
             upper[out] = np.minimum(upper[out], value)
         return lower.astype(np.float64), upper
 
+    def memo(self) -> Optional[Memo]:
+        """Return the prepared map's store, or ``None`` when circles are planned besides it."""
+        return self._memo
+
     def extent(self) -> Optional[Tuple[float, float, float, float]]:
         """World-frame bounding box of the map (and the circles) in m."""
         box = self.grid.extent()
@@ -338,83 +356,36 @@ class GridField:
                    + self._origin)
         return centres, np.full(len(centres), self.disc_radius)
 
-    def _samples(self, starts: ComplexArray, ends: ComplexArray, spacing: float
-                 ) -> Tuple[ComplexArray, FloatArray, FloatArray, npt.NDArray[np.intp],
-                            npt.NDArray[np.intp], FloatArray]:
-        """
-        Sample segments at most ``spacing`` apart, both ends included.
-
-        Returns the samples, their lower and upper clearance bounds (m), the index of each
-        segment's first sample, its number of samples, and its actual spacing (m).
-        """
-        lengths = np.abs(ends - starts)
-        counts = np.ceil(lengths / spacing).astype(np.intp) + 1
-        first = np.cumsum(counts) - counts
-        owner = np.repeat(np.arange(len(starts)), counts)
-        offsets = np.arange(len(owner)) - np.repeat(first, counts)
-        share = offsets / np.repeat(counts - 1, counts).clip(min=1)
-        samples = starts[owner] + (ends - starts)[owner] * share
-        lower, upper = self.clearance_bounds(samples)
-        return samples, lower, upper, first, counts, lengths / np.maximum(counts - 1, 1)
-
     def segments_clear_map(self, starts: ComplexArray, ends: ComplexArray, margin: float
                            ) -> BoolArray:
         """
         Run the rectangle test of every segment against the map's discs (not the circles).
 
-        The distance field settles most segments on samples: a segment is clear when every
-        sample's lower bound is at least the margin plus half the spacing (the clearance is
-        1-Lipschitz along it), blocked when a sample's upper bound (its exact distance to
-        one disc) is below the margin. Samples ``margin`` apart (at least a cell) come first,
-        then a cell apart for the segments left open. What is still open is tested exactly
-        (:func:`~apf_dwa_planner.core.geometry.fan_clear`) against the discs near its weak
-        samples, the only ones that can come within the margin of it.
+        Settled by the distance field where it can be, exactly near the weak samples
+        elsewhere (:class:`~apf_dwa_planner.core.mapexact.MapSegments`).
         """
-        clear = np.zeros(len(starts), dtype=bool)
-        open_ = np.arange(len(starts))
-        for spacing in ((max(margin, self.h), self.h) if margin > self.h else (self.h,)):
-            samples, lower, upper, first, counts, gaps = self._samples(
-                starts[open_], ends[open_], spacing)
-            sure = np.minimum.reduceat(lower, first) - 0.5 * gaps >= margin
-            blocked = np.minimum.reduceat(upper, first) < margin
-            clear[open_[sure]] = True
-            keep = ~(sure | blocked)
-            open_, first, counts, gaps = open_[keep], first[keep], counts[keep], gaps[keep]
-            if len(open_) == 0:
-                return clear
-        for k, at, count, gap in zip(open_.tolist(), first.tolist(), counts.tolist(),
-                                     gaps.tolist()):
-            part = slice(at, at + count)
-            weak = samples[part][lower[part] - 0.5 * gap < margin]
-            centres, radii = self.discs_in_box(weak, margin + gap)
-            clear[k] = bool(fan_clear(complex(starts[k]), np.array([ends[k]]), centres, radii,
-                                      margin)[0])
-        return clear
+        return self._segments.clear(starts, ends, margin)
 
-    def global_clearance(self, points: FloatArray) -> FloatArray:
-        """Exact clearance of points against the map's discs and every circle (m)."""
+    def global_clearance(self, points: FloatArray, exact_below: Optional[float] = None
+                         ) -> FloatArray:
+        """
+        Clearance of points against the map's discs and every circle (m).
+
+        Exact where below ``exact_below`` (``safety_reach`` when omitted), else the distance
+        transform's lower bound, at least that.
+        """
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         z = pts[:, 0] + 1j * pts[:, 1]
         lower, upper = self.clearance_bounds(z)
         out = lower.copy()
-        need = np.flatnonzero(lower < self.safety_reach)
+        need = np.flatnonzero(lower < (self.safety_reach if exact_below is None
+                                       else min(exact_below, self.safety_reach)))
         if len(need):
-            # Exact where the bound does not settle it: per tile of TILE_CELLS cells, against
-            # the discs of the tile's box grown by the farthest upper bound in it.
-            m = (z[need] - self._origin) * self._to_map
-            tile = TILE_CELLS * self.h
-            keys = np.floor(m.real / tile) * 1e9 + np.floor(m.imag / tile)
-            _, group = np.unique(keys, return_inverse=True)
-            for g in range(int(group.max()) + 1):
-                members = need[group == g]
-                near = z[members]
-                bound = upper[members]
-                centres, _ = self.discs_in_box(near, max(float(bound.max()), 0.0) + self.h)
-                if len(centres):
-                    gap = (np.abs(near[:, None] - centres[None, :]).min(axis=1)
-                           - self.disc_radius)
-                    bound = np.minimum(bound, gap)
-                out[members] = bound
+            # Exact where the bound does not settle it.
+            rows, cols, _ = self._cells(z[need])
+            out[need] = exact_clearance(z[need], rows, cols, upper[need], self._boundary,
+                                        self.h, self.disc_radius, self._to_world,
+                                        self._origin)
         return np.minimum(out, self.circles.global_clearance(pts))
 
     def segments_clear(self, start: FloatArray, end: FloatArray, margin: float) -> BoolArray:
@@ -470,8 +441,10 @@ class GridShortcuts(DiscShortcuts):
 
     Fans are certified by the distance field where they can be and tested against the
     cells' discs in their bounding box otherwise; the taut pull lists the discs round its
-    path as for circles.
+    path as for circles, their cells as chains of discs.
     """
+
+    chains = True
 
     def __init__(self, field: GridField, margin: float) -> None:
         super().__init__(field.obstacles, margin)

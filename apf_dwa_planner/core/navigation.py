@@ -8,19 +8,34 @@ knows the whole floor, so the escape uses it, in the manner of the global dynami
 approach (Brock and Khatib 1999), whose goal term is a navigation function rather than the
 straight-line distance:
 
-* *Navigation function.* Over the conservative cells of the grid of
-  :mod:`~apf_dwa_planner.core.fallback` (cells of one ``step_size``, every segment between
+* *Navigation function.* Over the conservative cells of a grid of
+  :mod:`~apf_dwa_planner.core.cells` (cells of one ``step_size``, every segment between
   neighbours keeping ``safety_margin``), the distance to the goal along the map, NF1 of
   Latombe's book, by a wavefront from the cells that see the goal; its metric is octagonal
-  (0.87 to 1 times the Euclidean length). Built once per plan, at the first local minimum.
+  (0.87 to 1 times the Euclidean length). The grid's cells and their flags are built at
+  the first local minimum and kept with a prepared map for the later plans on it
+  (:func:`~apf_dwa_planner.core.cells.memo_grid`); the wavefront is the plan's own.
+* *Window.* On a large map (more than :data:`WINDOW_CELLS` cells of a step) the grid covers
+  a window: the bounding box of the ellipse with foci at the robot and the goal that holds
+  every path up to :data:`WINDOW_REACH` times their distance, grown to a lattice of
+  :data:`WINDOW_SNAP` steps. Once the route is found, the window must hold every path as
+  long as the route (a shorter way round cannot leave it); else it grows to hold them and
+  the route is found again. Where the window does not join the robot to the goal, a
+  window for paths twice as long is tried, then the whole map, unless the robot's or the
+  goal's part of the optimistic cells lies within the window
+  (:func:`~apf_dwa_planner.core.cells.sealed`): then the window decides, as the whole map
+  would.
 * *Cut back from dead ends.* Where an APF run reached its local minimum after going more
   than :data:`DETOUR` m up the navigation function from its best point (into a dead end, a
   room off the way), the run is cut back to that point: the raw path keeps no visit to a
   dead end.
 * *Route.* From the escape's start the robot walks the steepest descent of the navigation
-  function to the goal, pulled taut (the ``'paper'`` shortening of its cells, then the
-  ``'optimal'`` one of what that kept, with a micrometre of the margin to spare) and walked
-  in steps of ``step_size``.
+  function to the goal, pulled taut and walked in steps of ``step_size``. The pull keeps,
+  from each point kept, a farthest point of the descent in the grid's line of sight (every
+  cell on the way firm, so the route keeps the margin with a micrometre to spare: found by
+  doubling, then halving, the step ahead), then the ``'optimal'`` shortening of what that
+  kept, with the rectangle test and that micrometre (the cells first, exact tests where they
+  cannot tell): :mod:`~apf_dwa_planner.core.navfunction`.
 * *Leave.* At every corner of the route a look-ahead of ``2 rho_0 / step_size`` APF steps is
   tried, as in the escape among circles. It ends the escape when it reaches the goal, or
   when it makes headway: at least a quarter of its length, ending :data:`HEADWAY` of its
@@ -29,6 +44,14 @@ straight-line distance:
   after a leave may still climb again; when the next local minimum lies no step lower than
   the last escape's start, the run is cut back to its lowest point (as from a dead end), so
   every escape starts at least a step lower than the one before and the walk ends.
+* *The route wins.* APF after a leave must not make the path worse than the route the leave
+  was checked against. At the next local minimum (the APF stretch since the leave followed
+  by the new route from there) and on the goal (the stretch alone), the APF way is compared
+  with the rest of that route: where the two go different ways round an obstacle (one lies
+  in the polygon they close, :func:`~apf_dwa_planner.core.navfunction.encloses`) and the APF
+  way is the longer, the stretch is taken off the raw path back to the leave's corner and
+  the rest of the route is walked from there (later corners may leave again). The same way
+  round, APF stays even when its raw stretch is longer: the shortening pulls both alike.
 * *Verdicts.* When no cell next to the robot reaches the goal on the grid, a grid of half a
   step is tried. When that fails too, the optimistic grid (every cell a path could pass)
   decides: where it does not join the robot to the goal, ``NO_VALID_PATH`` (the goal, or
@@ -41,24 +64,31 @@ straight-line distance:
 from __future__ import annotations
 
 import math
-from typing import Callable, List, Optional, Tuple
+from typing import List, Optional, Tuple
 
 from apf_dwa_planner.core.apf import ApfWalker
 from apf_dwa_planner.core.apf import Run
 from apf_dwa_planner.core.apf import Stop
 from apf_dwa_planner.core.boundary import BoundaryEscape
-from apf_dwa_planner.core.fallback import cell_path
-from apf_dwa_planner.core.fallback import connected
+from apf_dwa_planner.core.cells import coarsened
+from apf_dwa_planner.core.cells import connected
+from apf_dwa_planner.core.cells import Grid
+from apf_dwa_planner.core.cells import memo_grid
+from apf_dwa_planner.core.cells import sealed
 from apf_dwa_planner.core.fallback import entry_cells
-from apf_dwa_planner.core.fallback import Flood
-from apf_dwa_planner.core.fallback import Grid
 from apf_dwa_planner.core.fallback import grid_box
 from apf_dwa_planner.core.field import Box
-from apf_dwa_planner.core.geometry import ComplexArray
-from apf_dwa_planner.core.geometry import FloatArray
 from apf_dwa_planner.core.geometry import TIE
 from apf_dwa_planner.core.ledger import Failure
 from apf_dwa_planner.core.ledger import xy
+from apf_dwa_planner.core.navfunction import Cell
+from apf_dwa_planner.core.navfunction import DETOUR
+from apf_dwa_planner.core.navfunction import encloses
+from apf_dwa_planner.core.navfunction import Navigation
+from apf_dwa_planner.core.navfunction import pull
+from apf_dwa_planner.core.navfunction import route_length
+from apf_dwa_planner.core.navfunction import SightShortcuts
+from apf_dwa_planner.core.navfunction import window_box
 from apf_dwa_planner.core.result import Fallback
 from apf_dwa_planner.core.result import PlanStatus
 from apf_dwa_planner.core.result import Route
@@ -66,73 +96,18 @@ from apf_dwa_planner.core.shortening import shortcut_indices
 from apf_dwa_planner.core.strategy import EscapeRecord
 import numpy as np
 
-DETOUR = 0.5
-"""Rise in m on the navigation function beyond which an APF run counts as a detour."""
-
 HEADWAY = 0.7
 """Share of its length by which a leave look-ahead must descend the navigation function."""
 
-Cell = Tuple[int, int]
 
+WINDOW_CELLS = 400_000
+"""Cells of a step in the grid's box beyond which the navigation function covers a window."""
 
-class Navigation:
-    """
-    Distance to the goal along the map (NF1) over the conservative cells of a grid.
+WINDOW_SNAP = 64
+"""Steps to whose multiples a window's sides are grown."""
 
-    The wavefront from the goal grows on demand (:meth:`reach`): far enough to reach the
-    robot and :data:`DETOUR` beyond, which is all that the escape compares; cells beyond
-    count as not reached (``inf``), that is, as higher than anything compared.
-
-    Parameters
-    ----------
-    grid : Grid
-        The cells, with their conservative flags.
-    targets : list of (int, int)
-        Conservative cells joined to the goal by a clear segment.
-    deadline : callable
-        Called every few waves; raises to stop.
-
-    """
-
-    def __init__(self, grid: Grid, targets: List[Cell], deadline: Callable[[], None]
-                 ) -> None:
-        self.grid = grid
-        self.flood = Flood(grid.conservative, targets, octagonal=True)
-        self.deadline = deadline
-
-    def reach(self, sources: List[Cell]) -> List[Cell]:
-        """
-        Grow the flood to the first of ``sources`` and :data:`DETOUR` beyond it.
-
-        Returns the sources reached (empty when the flood ran out first: no way on the
-        conservative cells).
-        """
-        flood = self.flood
-        flood.grow(sources, deadline=self.deadline)
-        reached = [c for c in sources if flood.waves[c] >= 0]
-        if reached:
-            low = min(int(flood.waves[c]) for c in reached)
-            flood.grow(until=low + math.ceil(DETOUR / self.grid.cell) + 3,
-                       deadline=self.deadline)
-        return reached
-
-    def at(self, points: ComplexArray) -> FloatArray:
-        """Return the navigation function at the cells nearest to many points (m)."""
-        waves = self.flood.flat(*self.grid.indices(points))
-        return np.where(waves >= 0, waves * self.grid.cell, np.inf)
-
-    def value(self, p: complex) -> float:
-        """Return the navigation function at the cell nearest to ``p`` (m)."""
-        return float(self.at(np.array([p]))[0])
-
-    def cost(self, cell: Cell) -> float:
-        """Return the navigation function at a cell (m; ``inf`` where not reached)."""
-        waves = int(self.flood.waves[cell])
-        return waves * self.grid.cell if waves >= 0 else math.inf
-
-    def descent(self, source: Cell) -> List[Cell]:
-        """Cells from a reached ``source`` down to a target (steepest descent of the waves)."""
-        return cell_path(self.flood.waves, source)[::-1]
+WINDOW_REACH = 1.5
+"""A first window holds the paths up to this many times the straight distance to the goal."""
 
 
 class NavigationEscape:
@@ -159,8 +134,12 @@ class NavigationEscape:
         self.bounds = walker.bounds
         self.boundary = boundary
         self.navigation: Optional[Navigation] = None
+        self.window: Optional[Box] = None       # the navigation function's box (None: all)
         self.apf_start = 0                  # index where the current APF run began
         self.bar = math.inf                 # lowest start of an escape so far (m of NF)
+        # The last leave: its index on the raw path, the rest of its route from there (the
+        # leave's corner first, the goal last) and that rest's length in m.
+        self.left: Optional[Tuple[int, List[complex], float]] = None
 
     @property
     def fallback(self) -> Fallback:
@@ -182,12 +161,55 @@ class NavigationEscape:
                 xmax, ymax = min(xmax, extent[2] + pad), min(ymax, extent[3] + pad)
         return xmin, ymin, xmax, ymax
 
+    def _window(self, q: complex, length: float) -> Optional[Box]:
+        """
+        Return a window of the grid's box that holds every path from ``q`` of ``length``.
+
+        ``None`` (the whole box) where the box holds at most :data:`WINDOW_CELLS` cells of a
+        step. Otherwise the bounding box of the ellipse with foci ``q`` and the goal whose
+        points are ``length`` away from both together (no path of that length from ``q`` to
+        the goal leaves it), with a ring of the margin and four steps, grown to multiples
+        of :data:`WINDOW_SNAP` steps (so that replans to one goal share their grids) and cut
+        to the box; ``None`` where that is the box.
+        """
+        full = self._box()
+        step = self.step
+        if (full[2] - full[0]) * (full[3] - full[1]) <= WINDOW_CELLS * step * step:
+            return None
+        box = window_box(q, self.goal, length, full, self.margin + 4.0 * step,
+                         WINDOW_SNAP * step)
+        return None if box == full else box
+
+    def _holds(self, q: complex, length: float) -> bool:
+        """Whether the navigation function's box holds every path of ``length`` from ``q``."""
+        if self.window is None:
+            return True
+        wanted = self._window(q, length)
+        if wanted is None:
+            return False
+        box = self.window
+        return (box[0] <= wanted[0] and box[1] <= wanted[1] and wanted[2] <= box[2]
+                and wanted[3] <= box[3])
+
     def _entry_cells(self, grid: Grid, p: complex) -> List[Cell]:
         return entry_cells(grid, p, self.field, self.margin, self.bounds)
 
+    def _built(self, cell: float) -> bool:
+        """
+        Whether the navigation function has cells of ``cell`` or finer over its box.
+
+        Or as fine as a grid over that box gets (:func:`~apf_dwa_planner.core.cells.coarsened`).
+        """
+        if self.navigation is None:
+            return False
+        grid = self.navigation.grid
+        box = self._box() if self.window is None else self.window
+        return (grid.cell <= coarsened(box, cell) * 1.000001
+                and (grid.xs[0], grid.ys[0], grid.xs[-1], grid.ys[-1]) == box)
+
     def _build(self, cell: float) -> Navigation:
-        grid = Grid(self._box(), cell, self.field.grid_clearance, self.margin,
-                    self.path.check_time)
+        box = self._box() if self.window is None else self.window
+        grid = memo_grid(self.field, box, cell, self.margin, self.path.check_time)
         targets = self._entry_cells(grid, self.goal)
         return Navigation(grid, targets, self.path.check_time)
 
@@ -199,18 +221,36 @@ class NavigationEscape:
         """
         Return the navigation function and the cells by which ``q`` enters it.
 
-        Built at a step's cells, refined to half a step where ``q`` does not enter it. When
-        neither grid joins ``q`` to the goal, raises the verdict if the optimistic grid does
-        not either, and returns ``None`` if it does (a passage too narrow for the grid).
+        Built at a step's cells (over a window grown as needed), refined to half a step where
+        ``q`` does not enter it. When neither grid joins ``q`` to the goal, raises the
+        verdict if the optimistic grid does not either, and returns ``None`` if it does (a
+        passage too narrow for the grid).
         """
         if self.navigation is not None:
             sources = self._sources(self.navigation, q)
             if sources:
                 return self.navigation, sources
-        for cell in (self.step, 0.5 * self.step):
-            if self.navigation is not None and self.navigation.grid.cell <= cell * 1.000001:
-                continue
-            self.navigation = self._build(cell)
+        elif self.window is None:
+            self.window = self._window(q, WINDOW_REACH * abs(self.goal - q))
+        reach = first = WINDOW_REACH * abs(self.goal - q)
+        while True:                         # a step's cells, the window grown as needed
+            if not self._built(self.step):
+                self.navigation = self._build(self.step)
+            assert self.navigation is not None
+            sources = self._sources(self.navigation, q)
+            if sources:
+                return self.navigation, sources
+            grid = self.navigation.grid
+            if self.window is None or any(
+                    sealed(grid.optimistic, grid.index(p), self.path.check_time)
+                    for p in (q, self.goal)):
+                break
+            # Not joined within the window, and both the robot's and the goal's parts of it
+            # may go on outside: once a window for paths twice as long, then the whole box.
+            reach = 2.0 * reach if reach < 2.0 * first else math.inf
+            self.window = self._window(q, reach) if math.isfinite(reach) else None
+        if not self._built(0.5 * self.step):
+            self.navigation = self._build(0.5 * self.step)
             sources = self._sources(self.navigation, q)
             if sources:
                 return self.navigation, sources
@@ -251,46 +291,137 @@ class NavigationEscape:
         grid = navigation.grid
         source = min(sources, key=lambda c: navigation.cost(c) + abs(grid.centre(*c) - q))
         polyline = [q] + [grid.centre(*c) for c in navigation.descent(source)] + [self.goal]
-        margin = self.margin + 1e-6
-        for mode in ('paper', 'optimal'):          # the greedy pass, then the best of it
-            array = np.array([[p.real, p.imag] for p in polyline])
-            keep = shortcut_indices(array, self.field, margin, mode, deadline=self.path.deadline)
-            polyline = [polyline[i] for i in keep]
-        return polyline
+        keep = pull(grid, polyline, self.path.check_time)
+        polyline = [polyline[i] for i in keep]
+        # Then the best of what it kept, with the rectangle test (the cells first).
+        array = np.array([[p.real, p.imag] for p in polyline])
+        tester = SightShortcuts(grid, self.field.shortcut_tester(self.margin + 1e-6),
+                                self.path.check_time)
+        keep = shortcut_indices(array, self.field, tester.margin, 'optimal',
+                                self.path.deadline, tester)
+        return [polyline[i] for i in keep]
+
+    def _routed(self, q: complex) -> Optional[Tuple[Navigation, List[complex]]]:
+        """
+        Return the navigation function and the route from ``q``, over a box that holds it.
+
+        Where the navigation function covers a window and a path as long as the route could
+        leave it (a shorter way round might lie outside), the window grows to hold that
+        path and the route is found again. ``None`` as from :meth:`_navigation_from`.
+        """
+        while True:
+            entry = self._navigation_from(q)
+            if entry is None:
+                return None
+            navigation, sources = entry
+            corners = self._route(navigation, q, sources)
+            length = route_length(corners)
+            if self._holds(q, length):
+                return navigation, corners
+            wanted = self._window(q, length)
+            if wanted is not None and self.window is not None:
+                wanted = (min(wanted[0], self.window[0]), min(wanted[1], self.window[1]),
+                          max(wanted[2], self.window[2]), max(wanted[3], self.window[3]))
+            self.window = None if wanted == self._box() else wanted
+            self.navigation = None
 
     def escape(self, record: EscapeRecord) -> Optional[Run]:
         """Walk the route down the navigation function, leaving where APF makes headway."""
         walker, path = self.walker, self.path
-        entry = self._navigation_from(walker.q)
-        if entry is not None:
-            self._cut_back(entry[0], record)
-            entry = self._navigation_from(walker.q)
+        found = self._navigation_from(walker.q)
+        entry = None
+        if found is not None:
+            self._cut_back(found[0], record)
+            entry = self._routed(walker.q)
         if entry is None:
             # Only a passage finer than the grid may remain: round the obstacles instead.
+            self.left = None
             record.route = 'boundary'
-            found = self.boundary.escape(record)
+            run = self.boundary.escape(record)
             self.apf_start = len(path) - 1 if record.end is None else record.end
-            return found
-        navigation, sources = entry
+            return run
+        navigation, corners = entry
         q = walker.q
         self.bar = min(self.bar, navigation.value(q))
-        corners = self._route(navigation, q, sources)
-        for a, b, sure in zip(corners, corners[1:], self._capsules_clear(corners)):
-            path.check_time()
-            run = walker.straight_points(a, b) if sure else walker.straight_run(a, b)
-            if run is None:
-                raise Failure(PlanStatus.NO_VALID_PATH,
-                              f'no path found: the route down the navigation function meets a '
-                              f'tie with safety_margin = {self.margin:g} m at {xy(b)}')
-            path.spend(len(run))
-            path.extend(run)
+        if self._route_wins(navigation.grid, corners):
+            record.start, record.point = len(path) - 1, path.q
+            corners = self.left[1] if self.left is not None else corners
+        return self._follow(navigation, corners, record)
+
+    def arrived(self) -> bool:
+        """
+        On the goal: walk the route of the last leave where APF went another, longer way.
+
+        Returns whether the raw path changed (the stretch after the leave replaced by the
+        rest of that route).
+        """
+        if self.navigation is None or not self._route_wins(self.navigation.grid, []):
+            return False
+        assert self.left is not None
+        self._walk_corners(self.left[1])
+        self.left = None
+        return True
+
+    def _route_wins(self, grid: Grid, onwards: List[complex]) -> bool:
+        """
+        Whether the route of the last leave beats the APF walked since; if so, go back.
+
+        The APF stretch since the last leave, followed by ``onwards`` (the new route from its
+        end; nothing on the goal), is compared with the rest of the route that the leave
+        was checked against. When the two go different ways round an obstacle (one lies in
+        the polygon they close, :func:`~apf_dwa_planner.core.navfunction.encloses`) and the
+        APF way is the longer, the stretch is taken off the raw path, back to the leave's
+        corner; the caller walks the rest of the old route from there.
+        """
+        if self.left is None:
+            return False
+        index, rest, length = self.left
+        path = self.path
+        stretch = path.points[index:]
+        if path.length_after(index) + route_length(onwards) <= length:
+            self.left = None
+            return False
+        loop = np.array(stretch + onwards[1:] + rest[::-1][1:-1], dtype=np.complex128)
+        if not encloses(grid, loop):
+            self.left = None
+            return False
+        path.drop_after(index)
+        return True
+
+    def _follow(self, navigation: Navigation, corners: List[complex], record: EscapeRecord
+                ) -> Optional[Run]:
+        """Walk the route's corners, trying to leave at each; its APF run if one is taken."""
+        path = self.path
+        legs = zip(corners, corners[1:], self._capsules_clear(corners))
+        for k, (a, b, sure) in enumerate(legs):
+            self._walk_leg(a, b, sure)
             if b == self.goal:
+                self.left = None
                 return None
             found = self._leave(navigation, b)
             if found is not None:
                 record.end = self.apf_start = len(path) - 1
+                rest = corners[k + 1:]
+                self.left = (record.end, rest, route_length(rest))
                 return found
         return None
+
+    def _walk_corners(self, corners: List[complex]) -> None:
+        """Walk the legs between corners in steps."""
+        for a, b, sure in zip(corners, corners[1:], self._capsules_clear(corners)):
+            self._walk_leg(a, b, sure)
+
+    def _walk_leg(self, a: complex, b: complex, sure: bool) -> None:
+        """Walk one leg in steps, each tested unless the leg is ``sure`` to keep the margin."""
+        walker, path = self.walker, self.path
+        path.check_time()
+        run = walker.straight_points(a, b) if sure else walker.straight_run(a, b)
+        if run is None:
+            raise Failure(PlanStatus.NO_VALID_PATH,
+                          f'no path found: the route down the navigation function meets a '
+                          f'tie with safety_margin = {self.margin:g} m at {xy(b)}')
+        path.spend(len(run))
+        path.extend(run)
 
     def _capsules_clear(self, corners: List[complex]) -> List[bool]:
         """
@@ -300,7 +431,7 @@ class NavigationEscape:
         step by step (the goal itself may lie on the margin).
         """
         ends = np.array([[c.real, c.imag] for c in corners])
-        caps = self.field.global_clearance(ends) >= self.margin + TIE
+        caps = self.field.global_clearance(ends, self.margin + TIE) >= self.margin + TIE
         rectangles = self.field.segments_clear(ends[:-1], ends[1:], self.margin + TIE)
         return (rectangles & caps[:-1] & caps[1:]).tolist()
 

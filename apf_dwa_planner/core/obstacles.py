@@ -298,7 +298,8 @@ class DiscField:
             np.minimum(out, surface, out=out)
         return out
 
-    def global_clearance(self, points: FloatArray) -> FloatArray:
+    def global_clearance(self, points: FloatArray, exact_below: Optional[float] = None
+                         ) -> FloatArray:
         """
         Clearance of points against every obstacle (not only the listed ones).
 
@@ -306,6 +307,8 @@ class DiscField:
         ----------
         points : ndarray, shape (K, 2)
             Points in m.
+        exact_below : float, optional
+            Accepted for the protocol; the answers are always exact.
 
         Returns
         -------
@@ -348,6 +351,10 @@ class DiscField:
         """Return the shortening's tester for these circles."""
         return DiscShortcuts(self.obstacles, margin)
 
+    def memo(self) -> None:
+        """Return ``None``: circles are made for one plan, nothing derived is kept."""
+        return None
+
     def extent(self) -> Optional[Tuple[float, float, float, float]]:
         """Bounding box ``(xmin, ymin, xmax, ymax)`` of the obstacles in m, or ``None``."""
         if len(self.obstacles) == 0:
@@ -378,6 +385,8 @@ class DiscField:
 
 class DiscShortcuts:
     """The circles as the shortening queries them: shortcut fans and single segments."""
+
+    chains = False
 
     def __init__(self, obstacles: FloatArray, margin: float) -> None:
         obstacles = np.asarray(obstacles, dtype=np.float64).reshape(-1, 3)

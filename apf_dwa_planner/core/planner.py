@@ -62,6 +62,7 @@ Occupancy
 
 from __future__ import annotations
 
+from dataclasses import replace
 import math
 import time
 from typing import List, Literal, Optional, Sequence, Tuple, Union
@@ -165,7 +166,7 @@ def _check_map(start: FloatArray, goal: FloatArray, field: GridField, config: Pl
         if not grid.contains(complex(point[0], point[1])):
             return (PlanStatus.OUT_OF_BOUNDS,
                     f'{name} {format_point(point)} is outside the map ({grid.describe()})')
-        clearance = float(field.global_clearance(point.reshape(1, 2))[0])
+        clearance = float(field.global_clearance(point.reshape(1, 2), config.safety_margin)[0])
         if clearance < config.safety_margin:
             gap = f'{clearance:.3f} m' if clearance >= 0.001 else 'less than 1 mm'
             where = ('inside an occupied cell' if clearance < 0.0 or field.occupied_at(point)
@@ -260,7 +261,8 @@ def plan(start: ArrayLike, goal: ArrayLike, obstacles: ArrayLike = (),
                                 f'preparing the map ({late}); prepare it once with '
                                 f'PreparedMap and plan on that', method, t0)
         field = GridField(prepared, reach, skin, obs,
-                          safety_reach=config.safety_margin + (BRIDGE_STEPS + 1) * step)
+                          safety_reach=config.safety_margin + (BRIDGE_STEPS + 1) * step,
+                          step_reach=config.safety_margin + step)
         problem = _check_map(start_xy, goal_xy, field, config)
         if problem is not None:
             return _failure(problem[0], problem[1], method, t0)
@@ -326,7 +328,7 @@ def _broken_contract(raw: FloatArray, optimized: FloatArray, start: FloatArray,
                    f'{format_point(points[-1])}, not from the start to the goal'
         if not in_bounds(points, config.bounds).all():
             return f'a point of the {name} path lies outside world_bounds'
-        clearance = field.global_clearance(points)
+        clearance = field.global_clearance(points, margin)     # exact where below it
         if float(clearance[:-1].min(initial=np.inf)) < margin:
             k = int(np.argmin(clearance[:-1]))
             return (f'point {k} of the {name} path {format_point(points[k])} is '
@@ -355,6 +357,14 @@ def _strategy(walker: ApfWalker, escape: str, circles: bool) -> EscapeStrategy:
 
 def _walk(walker: ApfWalker, strategy: EscapeStrategy, escapes: List[Escape]) -> None:
     """Walk until the goal is reached; raises :class:`Failure` otherwise."""
+    _walk_to_goal(walker, strategy, escapes)
+    if strategy.arrived() and escapes:      # the last escape's route won over APF
+        escapes[-1] = replace(escapes[-1], end_index=len(walker.path) - 1)
+
+
+def _walk_to_goal(walker: ApfWalker, strategy: EscapeStrategy, escapes: List[Escape]
+                  ) -> None:
+    """Walk APF and escapes until the goal is reached; raises :class:`Failure` otherwise."""
     path = walker.path
     pending: Optional[Stop] = None           # a local minimum found by a look-ahead
     while True:

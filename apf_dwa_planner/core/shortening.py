@@ -172,7 +172,8 @@ def _optimal_indices(points: ComplexArray, discs: Shortcuts, deadline: Optional[
 
 
 def shortcut_indices(path: FloatArray, obstacles: Obstacles, safety_margin: float,
-                     mode: str = 'paper', deadline: Optional[float] = None) -> List[int]:
+                     mode: str = 'paper', deadline: Optional[float] = None,
+                     tester: Optional[Shortcuts] = None) -> List[int]:
     """
     Return the indices of the raw points kept by a shortening pass (Section IV, Fig. 6).
 
@@ -190,6 +191,9 @@ def shortcut_indices(path: FloatArray, obstacles: Obstacles, safety_margin: floa
         raw points and has no indices (use :func:`shorten_path`).
     deadline : float, optional
         :func:`time.perf_counter` value after which to stop with :class:`DeadlineExceeded`.
+    tester : Shortcuts, optional
+        Shortcut tests to use instead of the obstacles' own, giving the same answers another
+        way (the navigation route's line of sight over its grid first).
 
     Returns
     -------
@@ -205,7 +209,7 @@ def shortcut_indices(path: FloatArray, obstacles: Obstacles, safety_margin: floa
     if n <= 2:
         return list(range(n))
     points = path[:, 0] + 1j * path[:, 1]
-    discs = as_field(obstacles).shortcut_tester(safety_margin)
+    discs = tester if tester is not None else as_field(obstacles).shortcut_tester(safety_margin)
     if mode == 'optimal':
         return _optimal_indices(points, discs, deadline)
     indices = [0]
@@ -329,7 +333,8 @@ def shorten_path(path: FloatArray, obstacles: Obstacles, safety_margin: float,
     _check(deadline)
     vertices = (seed[:, 0] + 1j * seed[:, 1]).tolist()
     discs.keep_near(vertices, safety_margin)
-    taut = taut_path(vertices, discs.listed, safety_margin, lambda: _check(deadline))
+    taut = taut_path(vertices, discs.listed, safety_margin, lambda: _check(deadline),
+                     discs.chains)
     _check(deadline)
     if taut is None:
         return seed
@@ -338,7 +343,7 @@ def shorten_path(path: FloatArray, obstacles: Obstacles, safety_margin: float,
     # The contract's own test has the last word.
     inside = bounds is None or bool(in_bounds(out, bounds).all())
     good = (inside and path_length(out) <= path_length(seed)
-            and bool((field.global_clearance(out[1:-1]) >= safety_margin).all())
+            and bool((field.global_clearance(out[1:-1], safety_margin) >= safety_margin).all())
             and discs.verify(out))
     _check(deadline)
     return out if good else seed
