@@ -88,6 +88,47 @@ def disc_arcs_pair(q: complex, discs: List[Tuple[complex, float]], length: float
     return short, long
 
 
+BLOCKED_WORK = 100_000
+"""Points (or segments) times circles above which array questions look at nearby circles."""
+
+BLOCK = 32
+"""Consecutive points (or segments) per block of :func:`_blocks`."""
+
+
+def _blocks(start: FloatArray, end: FloatArray, obstacles: FloatArray, reach: float):
+    """
+    Yield, per block of :data:`BLOCK` consecutive points or segments, the circles that matter.
+
+    A circle whose surface lies at least ``reach`` from the block's bounding box (of
+    ``start`` and ``end``) is at least that far from every point and every segment of the
+    block, so it can neither bring a clearance below ``reach`` nor enter a rectangle of
+    half-width ``reach`` (which lies inside the box grown by ``reach``). Path points come in
+    order, so the boxes are small and most circles drop out: the contract's check of a long
+    path among 10,000 circles then costs a few thousand distances per block, not millions.
+
+    Yields
+    ------
+    rows : slice
+        The block's points or segments.
+    near : ndarray of int
+        The circles whose surface may lie within ``reach`` of the box.
+    bound : float
+        The least surface distance in m of the other circles to the box (``inf`` if none):
+        a lower bound of their clearance at the block's points, at least ``reach``.
+
+    """
+    centres, radii = obstacles[:, :2], obstacles[:, 2]
+    for first in range(0, len(start), BLOCK):
+        rows = slice(first, first + BLOCK)
+        ends = np.vstack([start[rows], end[rows]])
+        lo, hi = ends.min(axis=0), ends.max(axis=0)
+        gap = np.maximum(np.maximum(lo - centres, centres - hi), 0.0)
+        surface = np.hypot(gap[:, 0], gap[:, 1]) - radii
+        near = surface < reach
+        far = surface[~near]
+        yield rows, np.flatnonzero(near), float(far.min()) if len(far) else math.inf
+
+
 class DiscField:
     """
     Circular obstacles (x, y, r) with a neighbour list around the robot.
@@ -308,7 +349,8 @@ class DiscField:
         points : ndarray, shape (K, 2)
             Points in m.
         exact_below : float, optional
-            Accepted for the protocol; the answers are always exact.
+            Where given, a value at or above it may be a lower bound at least as large
+            (many points against many circles: see :func:`_blocks`); exact below it.
 
         Returns
         -------
@@ -316,7 +358,13 @@ class DiscField:
             Distance in m to the nearest surface; ``inf`` without obstacles.
 
         """
-        return surface_distance(points, self.obstacles)
+        points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        if exact_below is None or len(points) * len(self.obstacles) < BLOCKED_WORK:
+            return surface_distance(points, self.obstacles)
+        out = np.empty(len(points))
+        for rows, near, bound in _blocks(points, points, self.obstacles, exact_below):
+            out[rows] = np.minimum(surface_distance(points[rows], self.obstacles[near]), bound)
+        return out
 
     def grid_clearance(self, xs: FloatArray, ys: FloatArray, cap: float
                        ) -> Tuple[FloatArray, FloatArray]:
@@ -380,7 +428,14 @@ class DiscField:
             ``True`` where the segment is accepted.
 
         """
-        return segments_clear(start, end, self.obstacles, margin)
+        start = np.asarray(start, dtype=np.float64).reshape(-1, 2)
+        end = np.asarray(end, dtype=np.float64).reshape(-1, 2)
+        if len(start) != len(end) or len(start) * len(self.obstacles) < BLOCKED_WORK:
+            return segments_clear(start, end, self.obstacles, margin)
+        out = np.empty(len(start), dtype=bool)
+        for rows, near, _ in _blocks(start, end, self.obstacles, margin):
+            out[rows] = segments_clear(start[rows], end[rows], self.obstacles[near], margin)
+        return out
 
 
 class DiscShortcuts:
