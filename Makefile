@@ -38,7 +38,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE
 # start-up variables) must not mix its Python packages and libraries into it.
 unexport PYTHONPATH AMENT_PREFIX_PATH LD_LIBRARY_PATH _ROS_WHEELS_BOOTSTRAP_COMPLETE
 
-.PHONY: demo test bench bench-maps bench-missions bench-compare bench-astar bench-prep venv clean \
+.PHONY: demo test bench bench-maps bench-missions bench-compare bench-maps-compare bench-astar bench-prep venv clean \
   distclean
 
 demo: venv
@@ -60,9 +60,13 @@ bench-maps: venv
 bench-missions: venv
 	MPLBACKEND=Agg $(VENV_PYTHON) bench/missions.py $(if $(QUICK),--quick)
 
-BASE ?= 0bb6da3
+BASE ?= d5699cc
 bench-compare: venv
 	MPLBACKEND=Agg $(VENV_PYTHON) bench/compare.py --base $(BASE)
+
+MAPS_BASE ?= 12415ce
+bench-maps-compare: venv
+	$(VENV_PYTHON) bench/maps_compare.py --base $(MAPS_BASE)
 
 bench-astar: venv
 	$(VENV_PYTHON) -m pip install --quiet --disable-pip-version-check -r bench/requirements-astar.txt
