@@ -13,7 +13,7 @@ Points are complex numbers ``x + 1j * y`` in m throughout.
 from __future__ import annotations
 
 import math
-from typing import List, Optional, Tuple
+from typing import Iterator, List, Optional, Tuple
 
 from apf_dwa_planner.core.field import Arc
 from apf_dwa_planner.core.forces import disc_probe_at
@@ -95,7 +95,8 @@ BLOCK = 32
 """Consecutive points (or segments) per block of :func:`_blocks`."""
 
 
-def _blocks(start: FloatArray, end: FloatArray, obstacles: FloatArray, reach: float):
+def _blocks(start: FloatArray, end: FloatArray, obstacles: FloatArray, reach: float
+            ) -> Iterator[Tuple[slice, np.ndarray, float]]:
     """
     Yield, per block of :data:`BLOCK` consecutive points or segments, the circles that matter.
 
