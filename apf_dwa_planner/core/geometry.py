@@ -155,9 +155,12 @@ def surface_distance(points: FloatArray, obstacles: FloatArray) -> FloatArray:
     points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
     if len(obstacles) == 0:
         return np.full(len(points), np.inf)
-    dx = points[:, 0, None] - obstacles[None, :, 0]
-    dy = points[:, 1, None] - obstacles[None, :, 1]
-    return np.min(np.hypot(dx, dy) - obstacles[None, :, 2], axis=1)
+    # Obstacles along the first axis: the minimum over it is an elementwise minimum of rows,
+    # much faster than a reduction of short rows for few circles (the same values: a
+    # minimum does not round).
+    dx = obstacles[:, 0, None] - points[None, :, 0]
+    dy = obstacles[:, 1, None] - points[None, :, 1]
+    return np.min(np.hypot(dx, dy) - obstacles[:, 2, None], axis=0)
 
 
 def segment_rectangle_distance(start: FloatArray, end: FloatArray, centres: FloatArray,

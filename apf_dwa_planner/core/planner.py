@@ -319,29 +319,47 @@ def _broken_contract(raw: FloatArray, optimized: FloatArray, start: FloatArray,
 
     Both paths run from the start exactly to the goal, stay inside ``world_bounds``, their
     points keep ``safety_margin`` (the goal may lie on it) and their segments pass the
-    rectangle test against every obstacle.
+    rectangle test against every obstacle. The two paths are checked as one array of points
+    (the raw path's, then the optimized path's), so that each array question of the field is
+    asked once a plan: on circles most of its cost is the fixed cost of a numpy call.
     """
     margin = config.safety_margin
-    for name, points in (('raw', raw), ('optimized', optimized)):
-        if not (np.array_equal(points[0], start) and np.array_equal(points[-1], goal)):
-            return f'the {name} path runs from {format_point(points[0])} to ' \
-                   f'{format_point(points[-1])}, not from the start to the goal'
-        if not in_bounds(points, config.bounds).all():
-            return f'a point of the {name} path lies outside world_bounds'
-        clearance = field.global_clearance(points, margin)     # exact where below it
-        if float(clearance[:-1].min(initial=np.inf)) < margin:
-            k = int(np.argmin(clearance[:-1]))
-            return (f'point {k} of the {name} path {format_point(points[k])} is '
-                    f'{float(clearance[k]):.6f} m from an obstacle')
-        # A segment whose ends keep the margin by half its length more is clear: no point of
-        # it is farther from an end. The others get the rectangle test.
-        half = 0.5 * np.hypot(*np.diff(points, axis=0).T)
-        doubt = np.flatnonzero(np.minimum(clearance[:-1], clearance[1:]) - half < margin)
-        clear = field.segments_clear(points[doubt], points[doubt + 1], margin)
-        if not clear.all():
-            k = int(doubt[np.argmin(clear)])
-            return (f'segment {k} of the {name} path, {format_point(points[k])} to '
-                    f'{format_point(points[k + 1])}, breaks the rectangle test')
+    ends = (start.tolist(), goal.tolist())
+    for name, path in (('raw', raw), ('optimized', optimized)):
+        if (path[0].tolist(), path[-1].tolist()) != ends:
+            return f'the {name} path runs from {format_point(path[0])} to ' \
+                   f'{format_point(path[-1])}, not from the start to the goal'
+    n = len(raw)
+    points = np.concatenate((raw, optimized))
+
+    def where(k: int) -> str:
+        return f'{k} of the raw path' if k < n else f'{k - n} of the optimized path'
+
+    inside = in_bounds(points, config.bounds)
+    if not inside.all():
+        k = int(np.argmin(inside))
+        return f'point {where(k)} {format_point(points[k])} lies outside world_bounds'
+    clearance = field.global_clearance(points, margin)     # exact where below it
+    kept = clearance.copy()
+    kept[n - 1] = kept[-1] = np.inf                         # the goals may lie on the margin
+    k = int(np.argmin(kept))
+    if kept[k] < margin:
+        return (f'point {where(k)} {format_point(points[k])} is '
+                f'{float(clearance[k]):.6f} m from an obstacle')
+    # A segment whose ends keep the margin by half its length more is clear: no point of it
+    # is farther from an end. The others get the rectangle test. Points n - 1 and n (the raw
+    # path's goal, the optimized path's start) do not bound a segment.
+    steps = points[1:] - points[:-1]
+    half = 0.5 * np.hypot(steps[:, 0], steps[:, 1])
+    doubt = np.flatnonzero(np.minimum(clearance[:-1], clearance[1:]) - half < margin)
+    doubt = doubt[doubt != n - 1]
+    if len(doubt) == 0:                                     # most plans: no call at all
+        return None
+    clear = field.segments_clear(points[doubt], points[doubt + 1], margin)
+    if not clear.all():
+        k = int(doubt[np.argmin(clear)])
+        return (f'segment {where(k)}, {format_point(points[k])} to '
+                f'{format_point(points[k + 1])}, breaks the rectangle test')
     return None
 
 
