@@ -25,7 +25,7 @@ from apf_dwa_planner.core.mapexact import exact_clearance
 from apf_dwa_planner.core.mapexact import MapSegments
 from apf_dwa_planner.core.obstacles import disc_arcs_pair
 from apf_dwa_planner.core.obstacles import DiscField
-from apf_dwa_planner.core.obstacles import DiscShortcuts
+from apf_dwa_planner.core.shortcuts import DiscShortcuts
 import numpy as np
 import numpy.typing as npt
 

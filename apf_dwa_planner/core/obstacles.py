@@ -13,7 +13,7 @@ Points are complex numbers ``x + 1j * y`` in m throughout.
 from __future__ import annotations
 
 import math
-from typing import List, Optional, Tuple
+from typing import Iterator, List, Optional, Tuple
 
 from apf_dwa_planner.core.field import Arc
 from apf_dwa_planner.core.forces import disc_probe_at
@@ -21,16 +21,16 @@ from apf_dwa_planner.core.forces import disc_repulsion_at
 from apf_dwa_planner.core.forces import disc_repulsive_potential_at
 from apf_dwa_planner.core.geometry import BoolArray
 from apf_dwa_planner.core.geometry import ComplexArray
-from apf_dwa_planner.core.geometry import fan_clear
 from apf_dwa_planner.core.geometry import FloatArray
 from apf_dwa_planner.core.geometry import segment_gap
 from apf_dwa_planner.core.geometry import segments_clear
 from apf_dwa_planner.core.geometry import surface_distance
 from apf_dwa_planner.core.geometry import TIE
+from apf_dwa_planner.core.shortcuts import DiscShortcuts
 import numpy as np
+import numpy.typing as npt
 
-_FAN_CHUNK = 128
-_SMALL_FAN = 4096
+IntArray = npt.NDArray[np.intp]
 
 
 def disc_arcs_pair(q: complex, discs: List[Tuple[complex, float]], length: float,
@@ -94,8 +94,17 @@ BLOCKED_WORK = 100_000
 BLOCK = 32
 """Consecutive points (or segments) per block of :func:`_blocks`."""
 
+SMALL_LIST = 64
+"""Circles up to which :meth:`DiscField.update` builds its list in plain Python.
 
-def _blocks(start: FloatArray, end: FloatArray, obstacles: FloatArray, reach: float):
+A numpy pass costs some 30 us a rebuild whatever the count (about 20 rebuilds a plan);
+a Python pass over a few dozen circles, a few microseconds. Both keep the same circles in
+the same (index) order: ``abs`` of a complex number is ``hypot`` in both.
+"""
+
+
+def _blocks(start: FloatArray, end: FloatArray, obstacles: FloatArray, reach: float
+            ) -> Iterator[Tuple[slice, IntArray, float]]:
     """
     Yield, per block of :data:`BLOCK` consecutive points or segments, the circles that matter.
 
@@ -157,9 +166,11 @@ class DiscField:
         self.skin = skin
         self.anchor = complex(math.inf, math.inf)
         self.near: List[Tuple[complex, float]] = []
-        self._near_centres: ComplexArray = np.zeros(0, dtype=np.complex128)
-        self._near_radii: FloatArray = np.zeros(0)
+        self._near_arrays: Optional[Tuple[ComplexArray, FloatArray]] = None
         self._centres = obstacles[:, 0] + 1j * obstacles[:, 1]
+        self._discs: Optional[List[Tuple[complex, float]]] = None
+        if len(obstacles) <= SMALL_LIST:
+            self._discs = list(zip(self._centres.tolist(), obstacles[:, 2].tolist()))
 
     @classmethod
     def of(cls, obstacles: FloatArray) -> 'DiscField':
@@ -177,7 +188,7 @@ class DiscField:
         """
         field = cls(obstacles, math.inf, math.inf)
         field.anchor = 0j
-        field._near_centres, field._near_radii = field._centres, obstacles[:, 2]
+        field._near_arrays = field._centres, obstacles[:, 2]
         field.near = list(zip(field._centres.tolist(), obstacles[:, 2].tolist()))
         return field
 
@@ -198,10 +209,15 @@ class DiscField:
         self.anchor = q
         if len(self.obstacles) == 0:
             return
+        limit = self.reach + self.skin
+        if self._discs is not None:             # few circles: see SMALL_LIST
+            self.near = [(c, r) for c, r in self._discs if abs(c - q) - r <= limit]
+            self._near_arrays = None
+            return
         surface = np.abs(self._centres - q) - self.obstacles[:, 2]
-        keep = np.flatnonzero(surface <= self.reach + self.skin)
-        self._near_centres, self._near_radii = self._centres[keep], self.obstacles[keep, 2]
-        self.near = list(zip(self._near_centres.tolist(), self._near_radii.tolist()))
+        keep = np.flatnonzero(surface <= limit)
+        self._near_arrays = self._centres[keep], self.obstacles[keep, 2]
+        self.near = list(zip(self._near_arrays[0].tolist(), self._near_arrays[1].tolist()))
 
     @property
     def horizon(self) -> float:
@@ -334,7 +350,10 @@ class DiscField:
         """
         out = np.full(len(points), self.reach)
         if self.near:
-            centres, radii = self._near_centres, self._near_radii
+            if self._near_arrays is None:
+                self._near_arrays = (np.array([c for c, _ in self.near]),
+                                     np.array([r for _, r in self.near]))
+            centres, radii = self._near_arrays
             surface = (np.abs(centres[:, None] - points[None, :]) - radii[:, None]).min(axis=0)
             np.minimum(out, surface, out=out)
         return out
@@ -436,61 +455,3 @@ class DiscField:
         for rows, near, _ in _blocks(start, end, self.obstacles, margin):
             out[rows] = segments_clear(start[rows], end[rows], self.obstacles[near], margin)
         return out
-
-
-class DiscShortcuts:
-    """The circles as the shortening queries them: shortcut fans and single segments."""
-
-    chains = False
-
-    def __init__(self, obstacles: FloatArray, margin: float) -> None:
-        obstacles = np.asarray(obstacles, dtype=np.float64).reshape(-1, 3)
-        self.obstacles = obstacles
-        self.centres = obstacles[:, 0] + 1j * obstacles[:, 1]
-        self.radii = obstacles[:, 2]
-        self.margin = margin
-        self.listed: List[Tuple[complex, float]] = []
-
-    def fan(self, anchor: complex, targets: ComplexArray) -> BoolArray:
-        """
-        Which shortcuts ``anchor -> targets[k]`` pass the rectangle test.
-
-        A large fan is taken in chunks of consecutive points (neighbours along a path lie
-        close together), and each chunk is tested against the obstacles that can touch the
-        bounding box of its segments only; a small one is tested at once.
-        """
-        out = np.ones(len(targets), dtype=bool)
-        if len(self.radii) == 0 or len(targets) == 0:
-            return out
-        if len(targets) * len(self.radii) <= _SMALL_FAN:
-            return fan_clear(anchor, targets, self.centres, self.radii, self.margin)
-        reach = self.radii + self.margin
-        for start in range(0, len(targets), _FAN_CHUNK):
-            chunk = targets[start:start + _FAN_CHUNK]
-            low_x = min(anchor.real, float(chunk.real.min()))
-            high_x = max(anchor.real, float(chunk.real.max()))
-            low_y = min(anchor.imag, float(chunk.imag.min()))
-            high_y = max(anchor.imag, float(chunk.imag.max()))
-            near = ((self.centres.real + reach >= low_x) & (self.centres.real - reach <= high_x)
-                    & (self.centres.imag + reach >= low_y)
-                    & (self.centres.imag - reach <= high_y))
-            if near.any():
-                out[start:start + _FAN_CHUNK] = fan_clear(anchor, chunk, self.centres[near],
-                                                          self.radii[near], self.margin)
-        return out
-
-    def keep_near(self, points: List[complex], slack: float) -> None:
-        """List the obstacles within ``slack`` of the bounding box of ``points``."""
-        xs = [p.real for p in points]
-        ys = [p.imag for p in points]
-        low = complex(min(xs), min(ys))
-        high = complex(max(xs), max(ys))
-        near = ((self.centres.real + self.radii + slack >= low.real)
-                & (self.centres.real - self.radii - slack <= high.real)
-                & (self.centres.imag + self.radii + slack >= low.imag)
-                & (self.centres.imag - self.radii - slack <= high.imag))
-        self.listed = list(zip(self.centres[near].tolist(), self.radii[near].tolist()))
-
-    def verify(self, path: FloatArray) -> bool:
-        """Whether every segment of ``path`` passes the array test of the path's contract."""
-        return bool(segments_clear(path[:-1], path[1:], self.obstacles, self.margin).all())
