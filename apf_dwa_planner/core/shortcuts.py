@@ -8,6 +8,7 @@ map's (:class:`~apf_dwa_planner.core.gridfield.GridShortcuts`).
 
 from __future__ import annotations
 
+import math
 from typing import List, Tuple
 
 from apf_dwa_planner.core.geometry import BoolArray
@@ -15,10 +16,12 @@ from apf_dwa_planner.core.geometry import ComplexArray
 from apf_dwa_planner.core.geometry import fan_clear
 from apf_dwa_planner.core.geometry import FloatArray
 from apf_dwa_planner.core.geometry import segments_clear
+from apf_dwa_planner.core.geometry import TIE
 import numpy as np
 
 _FAN_CHUNK = 128
 _SMALL_FAN = 4096
+SQRT2 = math.sqrt(2.0)
 
 
 class DiscShortcuts:
@@ -40,7 +43,8 @@ class DiscShortcuts:
 
         A large fan is taken in chunks of consecutive points (neighbours along a path lie
         close together), and each chunk is tested against the obstacles that can touch the
-        bounding box of its segments only; a small one is tested at once.
+        bounding box of its segments and the cone from the anchor round them
+        (:meth:`_by_the_cone`) only; a small one is tested at once.
         """
         out = np.ones(len(targets), dtype=bool)
         if len(self.radii) == 0 or len(targets) == 0:
@@ -58,9 +62,32 @@ class DiscShortcuts:
                     & (self.centres.imag + reach >= low_y)
                     & (self.centres.imag - reach <= high_y))
             if near.any():
+                near[near] = self._by_the_cone(anchor, chunk, near)
+            if near.any():
                 out[start:start + _FAN_CHUNK] = fan_clear(anchor, chunk, self.centres[near],
                                                           self.radii[near], self.margin)
         return out
+
+    def _by_the_cone(self, anchor: complex, chunk: ComplexArray, near: BoolArray) -> BoolArray:
+        """
+        Which of the ``near`` obstacles can touch a rectangle of ``anchor -> chunk[k]``.
+
+        The chunk lies within ``spread`` of its mean ``c``, so every shortcut from the anchor
+        to it lies within ``spread`` of the segment ``anchor -> c`` (the two segments part
+        linearly from the anchor), and its rectangle within ``spread + sqrt(2) * margin``.
+        An obstacle farther than that plus its radius from the segment cannot enter any of
+        them: for a far chunk the cone is much thinner than the box round it.
+        """
+        centre = complex(chunk.mean())
+        spread = float(np.abs(chunk - centre).max())
+        centres = self.centres[near]
+        axis = centre - anchor
+        length2 = abs(axis) ** 2
+        if length2 == 0.0:
+            return np.ones(len(centres), dtype=bool)
+        t = np.clip(((centres - anchor) * np.conj(axis)).real / length2, 0.0, 1.0)
+        gap = np.abs(centres - (anchor + t * axis))
+        return gap < spread + SQRT2 * self.margin + self.radii[near] + TIE
 
     def keep_near(self, points: List[complex], slack: float) -> None:
         """List the obstacles within ``slack`` of the bounding box of ``points``."""

@@ -5,13 +5,17 @@ With many points times many circles, :class:`~apf_dwa_planner.core.obstacles.Dis
 answers in blocks of consecutive points against the circles near each block's box. These
 tests compare those answers with the plain ones (every point against every circle) on
 random walks through worlds of 2,000 circles: the segment test must agree exactly, the
-clearance must be exact below ``exact_below`` and a lower bound at least that large above.
+clearance must be exact below ``exact_below`` and a lower bound at least that large above, and
+the shortening's fans (:class:`~apf_dwa_planner.core.shortcuts.DiscShortcuts`, filtered by a
+box and a cone) must answer as against every circle.
 """
 
+from apf_dwa_planner.core.geometry import fan_clear
 from apf_dwa_planner.core.geometry import segments_clear
 from apf_dwa_planner.core.geometry import surface_distance
 from apf_dwa_planner.core.obstacles import BLOCKED_WORK
 from apf_dwa_planner.core.obstacles import DiscField
+from apf_dwa_planner.core.shortcuts import DiscShortcuts
 import numpy as np
 import pytest
 
@@ -54,3 +58,20 @@ def test_global_clearance_in_blocks_exact_below_and_a_bound_above(seed, exact_be
     assert np.all(got[~low] <= want[~low])
     # Without exact_below every value is exact.
     np.testing.assert_array_equal(field.global_clearance(path), want)
+
+
+@pytest.mark.parametrize('seed', [0, 1, 2])
+@pytest.mark.parametrize('margin', [MARGIN, 1.5])
+def test_fan_by_the_cone_agrees_with_every_circle(seed, margin):
+    """The shortening's fans, filtered by box and cone, answer as against every circle."""
+    circles, path = _world(seed, count=800)
+    tester = DiscShortcuts(circles, margin)
+    points = path[:, 0] + 1j * path[:, 1]
+    seen = set()
+    for anchor in range(0, len(points) - 2, 150):
+        got = tester.fan(points[anchor], points[anchor + 2:])
+        want = fan_clear(points[anchor], points[anchor + 2:], circles[:, 0] + 1j * circles[:, 1],
+                         circles[:, 2], margin)
+        np.testing.assert_array_equal(got, want)
+        seen.update(want.tolist())
+    assert seen == {True, False}
