@@ -110,7 +110,7 @@ def tangent(a: Anchor, b: Anchor) -> Optional[Tuple[complex, complex]]:
     k = sb * rb - sa * ra
     if dist < abs(k) or dist == 0.0:
         return None
-    base = cmath.phase(d)
+    base = _phase(d)
     beta = math.acos(max(-1.0, min(1.0, k / dist)))
     for sign in (1.0, -1.0):
         n = cmath.rect(1.0, base + sign * beta)
@@ -122,9 +122,19 @@ def tangent(a: Anchor, b: Anchor) -> Optional[Tuple[complex, complex]]:
     return None
 
 
+def _phase(z: complex) -> float:
+    """
+    Angle of ``z`` in rad, in (-pi, pi]: :func:`cmath.phase` without its underflow error.
+
+    ``cmath.phase`` raises :class:`OverflowError` where the angle is subnormal (a goal at
+    ``y = 5e-324``); :func:`math.atan2` returns the same angle for every other ``z``.
+    """
+    return math.atan2(z.imag, z.real)
+
+
 def _turn(incoming: complex, outgoing: complex) -> float:
     """Signed angle in rad from one direction to the next, in (-pi, pi]."""
-    return cmath.phase(outgoing * incoming.conjugate())
+    return _phase(outgoing * incoming.conjugate())
 
 
 def _disc(index: DiscIndex, i: int, sense: int) -> Anchor:
@@ -217,8 +227,8 @@ def _legs(anchors: List[Anchor]) -> Optional[List[Tuple[complex, complex]]]:
 def _arc(anchor: Anchor, arrive: complex, leave: complex) -> List[complex]:
     """Vertices of the circumscribed polyline from ``arrive`` to ``leave`` round ``anchor``."""
     centre, radius, sense, _ = anchor
-    a0 = cmath.phase(arrive - centre)
-    sweep = (sense * (cmath.phase(leave - centre) - a0)) % (2.0 * math.pi)
+    a0 = _phase(arrive - centre)
+    sweep = (sense * (_phase(leave - centre) - a0)) % (2.0 * math.pi)
     if sweep < 1e-12:
         return [arrive]
     pieces = max(1, math.ceil(sweep / ARC_STEP))
@@ -345,9 +355,9 @@ def _deepest_cut(anchors: List[Anchor], legs: List[Tuple[complex, complex]],
         if hit is not None and (best is None or hit[0] > best[0]):
             # A disc over the arc: wrapped in the same sense, before or after this one.
             centre, _, sense, _ = anchors[k]
-            start = cmath.phase(arrive - centre)
-            sweep = (sense * (cmath.phase(leave - centre) - start)) % (2.0 * math.pi)
-            where = (sense * (cmath.phase(index.centres[hit[1]] - centre) - start)) \
+            start = _phase(arrive - centre)
+            sweep = (sense * (_phase(leave - centre) - start)) % (2.0 * math.pi)
+            where = (sense * (_phase(index.centres[hit[1]] - centre) - start)) \
                 % (2.0 * math.pi)
             best = (hit[0], k if where < 0.5 * sweep else k + 1, hit[1], sense)
     return None if best is None else best[1:]

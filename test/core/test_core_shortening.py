@@ -9,6 +9,8 @@ rectangle distance), and 'optimal' with a brute force over all subsequences.
 import itertools
 import math
 
+from apf_dwa_planner.core import plan
+from apf_dwa_planner.core import PlannerConfig
 from apf_dwa_planner.core.config import SHORTENING_MODES
 from apf_dwa_planner.core.shortening import INDEX_MODES
 from apf_dwa_planner.core.shortening import shortcut_indices
@@ -337,3 +339,11 @@ def test_taut_is_the_exact_optimum_in_its_way_round(obstacles, start, goal):
     for a, b in zip(taut[:-1], taut[1:]):
         for x, y, r in obstacles:
             assert rect_distance((x, y), a, b, MARGIN) >= r - 1e-12
+
+
+def test_taut_survives_a_subnormal_goal():
+    """A goal at y = 5e-324 (found by hypothesis): the taut pull's angles do not raise."""
+    result = plan((0.0, 1.0), (3.0, 5e-324), np.array([[1.0, 0.0, 1.0]]),
+                  PlannerConfig(world_bounds=(0.0, 0.0, 10.0, 10.0), shortening='taut'))
+    assert result.success
+    assert tuple(result.optimized_path[-1]) == (3.0, 5e-324)
