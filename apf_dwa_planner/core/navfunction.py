@@ -12,7 +12,6 @@ is :mod:`~apf_dwa_planner.core.navigation`.
 
 from __future__ import annotations
 
-import cmath
 import math
 from typing import Callable, List, Tuple
 
@@ -44,7 +43,8 @@ def window_box(q: complex, goal: complex, length: float, full: Box, pad: float, 
     half = 0.5 * max(length, abs(goal - q))
     focus = 0.5 * abs(goal - q)
     minor = math.sqrt(max(half * half - focus * focus, 0.0))
-    angle = cmath.phase(goal - q) if goal != q else 0.0
+    axis = goal - q
+    angle = math.atan2(axis.imag, axis.real)   # cmath.phase raises on a subnormal angle
     ex = math.hypot(half * math.cos(angle), minor * math.sin(angle))
     ey = math.hypot(half * math.sin(angle), minor * math.cos(angle))
     centre = 0.5 * (q + goal)
