@@ -40,6 +40,9 @@ MAX_ROUNDS = 200
 CHECK_EVERY = 4
 """Tangents and arcs tested between two looks at the clock."""
 
+WRAP_TURNS = 64
+"""Largest number of times :func:`_wrap` turns further from its anchor on one tangent."""
+
 TURN_TIE = 1e-9
 """Turns in rad closer than this are equal (discs in line) when a chain's contact is chosen."""
 
@@ -180,38 +183,80 @@ def _wrap(anchors: List[Anchor], k: int, a: complex, b: complex, index: DiscInde
     """
     Return the disc to wrap where the tangent ``a -> b`` of anchors ``k, k + 1`` is cut.
 
-    For chains of discs: the disc, its sense and the depth of the deepest cut in m
+    For chains of discs: the depth of the deepest cut in m, the disc and its sense
     (``None`` when nothing cuts).
 
     Each cutting disc takes the sense that :func:`taut_path` gives a disc on a tangent (the
     seed's side, or an overlapping neighbour's). Among the discs of the deepest's sense, the
-    one whose tangent from anchor ``k`` turns farthest from ``a -> b`` is wrapped (of discs
-    in line, turning alike within :data:`TURN_TIE`, the farthest from the anchor): on a
-    chain (a map's cells along a wall) the one the string pulled from that anchor touches
-    last, where the deepest one's neighbours would each cut the next tangent in turn and
-    the string would creep along the chain a cell a round.
+    one whose tangent from anchor ``k`` turns farthest from ``a -> b`` is taken (of discs
+    in line, turning alike within :data:`TURN_TIE`, the farthest from the anchor). While
+    the line of the tangent from the anchor to it, on to abreast of ``b``, is cut by discs
+    of that sense of which one turns farther still, that one is taken instead (gift
+    wrapping from the anchor, :data:`WRAP_TURNS` times at most). On a chain (a map's cells
+    along a wall) that is the disc the string pulled from the anchor touches, where the
+    deepest, or the first choice, would leave the next tangent cut by its neighbours, the
+    anchor slack, and the string creeping along the chain a cell a round.
     """
     start, end = anchors[k], anchors[k + 1]
     discs, depth = index.cuts((a, b), (start[3], end[3]))
     if len(discs) == 0:
         return None
+    senses = _senses(discs, index, (end, start), vertices)
+    deepest = int(np.argmax(depth))
+    sense = int(senses[deepest])
+    pick = discs[senses == sense]
+    found = _farthest_turn(start, pick, index, sense, b - a)
+    if found is None:
+        return float(depth[deepest]), int(discs[deepest]), sense
+    first, top = found
+    for _ in range(WRAP_TURNS):
+        leg = tangent(start, _disc(index, first, sense))
+        if leg is None or leg[1] == leg[0]:
+            break
+        # The tangent's line on to abreast of the cut tangent's end: a disc beyond the
+        # contact that the line cuts there turns the string farther (a wall bending away).
+        run = leg[1] - leg[0]
+        along = ((b - leg[0]) * run.conjugate()).real / abs(run)
+        reach = leg[0] + run * max(1.0, along / abs(run))
+        more, _ = index.cuts((leg[0], reach), (start[3], end[3], first))
+        if len(more):
+            more = more[_senses(more, index, (end, start), vertices) == sense]
+        found = _farthest_turn(start, more, index, sense, b - a) if len(more) else None
+        if found is None or not found[1] > top + TURN_TIE:
+            break
+        first, top = found
+    return float(depth[deepest]), first, sense
+
+
+def _senses(discs: npt.NDArray[np.intp], index: DiscIndex, neighbours: Sequence[Anchor],
+            vertices: Sequence[complex]) -> npt.NDArray[np.int64]:
+    """Sense of each disc on a tangent: the seed's side, or the first overlapping neighbour's."""
     centres, radii = index.centres[discs], index.radii[discs]
     senses = _seed_sides(vertices, centres)
-    for neighbour in (end, start):                 # the first that overlaps decides
+    for neighbour in neighbours:                   # the first that overlaps decides
         if neighbour[2]:
             senses = np.where(np.abs(neighbour[0] - centres) < neighbour[1] + radii,
                               neighbour[2], senses)
-    deepest = int(np.argmax(depth))
-    sense = int(senses[deepest])
-    pick = np.flatnonzero(senses == sense)
-    turns = _tangent_turns(start, centres[pick], radii[pick], sense, b - a)
+    return senses
+
+
+def _farthest_turn(start: Anchor, discs: npt.NDArray[np.intp], index: DiscIndex, sense: int,
+                   ahead: complex) -> Optional[Tuple[int, float]]:
+    """
+    Return the disc whose tangent from ``start`` turns farthest from ``ahead``, and the turn.
+
+    Of discs in line, turning alike within :data:`TURN_TIE`, the farthest from ``start``;
+    ``None`` where no disc has such a tangent.
+    """
+    centres = index.centres[discs]
+    turns = _tangent_turns(start, centres, index.radii[discs], sense, ahead)
     top = float(turns.max())
     if not np.isfinite(top):
-        return float(depth[deepest]), int(discs[deepest]), sense
+        return None
     # Discs in line (a straight wall) turn alike: the string leaves the line at its far end.
     ties = np.flatnonzero(turns >= top - TURN_TIE)
-    best = ties[int(np.argmax(np.abs(centres[pick[ties]] - start[0])))]
-    return float(depth[deepest]), int(discs[pick[best]]), sense
+    best = ties[int(np.argmax(np.abs(centres[ties] - start[0])))]
+    return int(discs[best]), float(turns[best])
 
 
 def _legs(anchors: List[Anchor]) -> Optional[List[Tuple[complex, complex]]]:
