@@ -43,6 +43,12 @@ CHECK_EVERY = 4
 WRAP_TURNS = 64
 """Largest number of times :func:`_wrap` turns further from its anchor on one tangent."""
 
+WRAP_BAND = 4.0
+"""Width of the band round a tangent's line in which :func:`_wrap` looks for discs that turn
+farther, in largest inflated radii beyond each disc's own (chosen on the map bench's pulls
+among 0, 1, 2, 4 and 8: 0 creeps along a gently bending wall a disc a look, 8 reaches
+discs of other walls and more pulls fail to settle)."""
+
 TURN_TIE = 1e-9
 """Turns in rad closer than this are equal (discs in line) when a chain's contact is chosen."""
 
@@ -189,13 +195,13 @@ def _wrap(anchors: List[Anchor], k: int, a: complex, b: complex, index: DiscInde
     Each cutting disc takes the sense that :func:`taut_path` gives a disc on a tangent (the
     seed's side, or an overlapping neighbour's). Among the discs of the deepest's sense, the
     one whose tangent from anchor ``k`` turns farthest from ``a -> b`` is taken (of discs
-    in line, turning alike within :data:`TURN_TIE`, the farthest from the anchor). While
-    the line of the tangent from the anchor to it, on to abreast of ``b``, is cut by discs
-    of that sense of which one turns farther still, that one is taken instead (gift
-    wrapping from the anchor, :data:`WRAP_TURNS` times at most). On a chain (a map's cells
-    along a wall) that is the disc the string pulled from the anchor touches, where the
-    deepest, or the first choice, would leave the next tangent cut by its neighbours, the
-    anchor slack, and the string creeping along the chain a cell a round.
+    in line, turning alike within :data:`TURN_TIE`, the farthest from the anchor). While a
+    disc of that sense within :data:`WRAP_BAND` of the line of the tangent from the anchor to
+    it (on to abreast of ``b``) turns farther still, the one that turns farthest is taken
+    instead (gift wrapping from the anchor, :data:`WRAP_TURNS` times at most). On a chain
+    (a map's cells along a wall) that is the disc the string pulled from the anchor touches,
+    where the deepest, or the first choice, would leave the next tangent cut by its
+    neighbours, the anchor slack, and the string creeping along the chain a cell a round.
     """
     start, end = anchors[k], anchors[k + 1]
     discs, depth = index.cuts((a, b), (start[3], end[3]))
@@ -214,11 +220,12 @@ def _wrap(anchors: List[Anchor], k: int, a: complex, b: complex, index: DiscInde
         if leg is None or leg[1] == leg[0]:
             break
         # The tangent's line on to abreast of the cut tangent's end: a disc beyond the
-        # contact that the line cuts there turns the string farther (a wall bending away).
+        # contact near the line there may turn the string farther (a wall bending away).
         run = leg[1] - leg[0]
         along = ((b - leg[0]) * run.conjugate()).real / abs(run)
         reach = leg[0] + run * max(1.0, along / abs(run))
-        more, _ = index.cuts((leg[0], reach), (start[3], end[3], first))
+        more = _within(index, leg[0], reach, WRAP_BAND * index.reach,
+                       (start[3], end[3], first))
         if len(more):
             more = more[_senses(more, index, (end, start), vertices) == sense]
         found = _farthest_turn(start, more, index, sense, b - a) if len(more) else None
@@ -226,6 +233,22 @@ def _wrap(anchors: List[Anchor], k: int, a: complex, b: complex, index: DiscInde
             break
         first, top = found
     return float(depth[deepest]), first, sense
+
+
+def _within(index: DiscIndex, a: complex, b: complex, extra: float, skip: Tuple[int, ...]
+            ) -> npt.NDArray[np.intp]:
+    """Return the discs within ``extra`` m of ``a -> b`` beyond their radius, but ``skip``."""
+    pad = complex(extra, extra)
+    low = complex(min(a.real, b.real), min(a.imag, b.imag)) - pad
+    high = complex(max(a.real, b.real), max(a.imag, b.imag)) + pad
+    near = index.near((low, high))
+    if len(near) == 0:
+        return near
+    gap = _piece_distances((a, b), index.centres[near])[0] - index.radii[near]
+    keep = gap < extra
+    for k in skip:
+        keep &= near != k
+    return near[keep]
 
 
 def _senses(discs: npt.NDArray[np.intp], index: DiscIndex, neighbours: Sequence[Anchor],

@@ -63,8 +63,8 @@ def test_on_chains_a_tangent_wraps_the_disc_the_string_touches_not_the_first_it_
     # The disc-by-disc pull takes 100 rounds here, and taking the disc of a cut tangent
     # that turns farthest (without following the tangent on) 84: the string crept along
     # the corridor's wall a cell a round. Following the tangent to the disc it touches
-    # settles in 28.
+    # settles in 18.
     seed, discs, margin = scene
     chained, _ = rounds_and_path(seed, discs, margin, True)
     plain, _ = rounds_and_path(seed, discs, margin, False)
-    assert chained <= 32 < plain
+    assert chained <= 24 < plain
