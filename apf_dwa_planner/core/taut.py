@@ -185,7 +185,8 @@ def _seed_sides(vertices: Sequence[complex], centres: npt.NDArray[np.complex128]
 
 
 def _wrap(anchors: List[Anchor], k: int, a: complex, b: complex, index: DiscIndex,
-          vertices: Sequence[complex]) -> Optional[Tuple[float, int, int]]:
+          vertices: Sequence[complex], deadline: Optional[Callable[[], None]] = None
+          ) -> Optional[Tuple[float, int, int]]:
     """
     Return the disc to wrap where the tangent ``a -> b`` of anchors ``k, k + 1`` is cut.
 
@@ -198,7 +199,8 @@ def _wrap(anchors: List[Anchor], k: int, a: complex, b: complex, index: DiscInde
     in line, turning alike within :data:`TURN_TIE`, the farthest from the anchor). While a
     disc of that sense within :data:`WRAP_BAND` of the line of the tangent from the anchor to
     it (on to abreast of ``b``) turns farther still, the one that turns farthest is taken
-    instead (gift wrapping from the anchor, :data:`WRAP_TURNS` times at most). On a chain
+    instead (gift wrapping from the anchor, :data:`WRAP_TURNS` times at most, ``deadline``
+    called every :data:`CHECK_EVERY` of them). On a chain
     (a map's cells along a wall) that is the disc the string pulled from the anchor touches,
     where the deepest, or the first choice, would leave the next tangent cut by its
     neighbours, the anchor slack, and the string creeping along the chain a cell a round.
@@ -215,7 +217,9 @@ def _wrap(anchors: List[Anchor], k: int, a: complex, b: complex, index: DiscInde
     if found is None:
         return float(depth[deepest]), int(discs[deepest]), sense
     first, top = found
-    for _ in range(WRAP_TURNS):
+    for turn in range(WRAP_TURNS):
+        if deadline is not None and turn % CHECK_EVERY == CHECK_EVERY - 1:
+            deadline()
         leg = tangent(start, _disc(index, first, sense))
         if leg is None or leg[1] == leg[0]:
             break
@@ -406,7 +410,7 @@ def _deepest_cut(anchors: List[Anchor], legs: List[Tuple[complex, complex]],
         if key not in tested:
             if deadline is not None and len(tested) % CHECK_EVERY == 0:
                 deadline()
-            tested[key] = (_wrap(anchors, k, a, b, index, vertices) if vertices
+            tested[key] = (_wrap(anchors, k, a, b, index, vertices, deadline) if vertices
                            else index.deepest((a, b), (anchors[k][3], anchors[k + 1][3])))
         hit = tested[key]
         if hit is not None and (best is None or hit[0] > best[0]):
