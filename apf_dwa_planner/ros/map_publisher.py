@@ -23,13 +23,13 @@ the wrong type) gives one FATAL line and exit code 2, as does a bad command line
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 from typing import Callable, List, Optional, Protocol, Sequence, Tuple
 
 from apf_dwa_planner.ros.map_conversions import map_msg
 from apf_dwa_planner.ros.qos import MAP_QOS
 from apf_dwa_planner.ros.startup import init_error_line
+from apf_dwa_planner.ros.startup import raise_on_signals
 from apf_dwa_planner.ros.startup import spin
 from nav_msgs.msg import OccupancyGrid
 import numpy as np
@@ -198,7 +198,7 @@ def run(load: MapLoader, args: Optional[Sequence[str]] = None, *,
         # As in the planner: no rclpy signal thread; SIGINT and SIGTERM raise
         # KeyboardInterrupt here, and the spin loop wakes often enough to notice.
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-        signal.signal(signal.SIGTERM, signal.default_int_handler)
+        raise_on_signals()
     except SystemExit as stop:  # --help (0) or a bad option (2; argparse said why)
         return int(stop.code or 0)
     except Exception as error:  # rclpy's RCLError (a private type): bad --ros-args

@@ -35,6 +35,17 @@ SPIN_TIMEOUT = 0.1
 """Longest wait in s of one spin, so that SIGINT and SIGTERM are noticed at once."""
 
 
+def raise_on_signals() -> None:
+    """
+    Make SIGINT and SIGTERM raise :class:`KeyboardInterrupt` in the main thread.
+
+    Also where the process started with SIGINT ignored (a background job of a shell without
+    job control, and its children), for which Python installs no handler of its own.
+    """
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
+
+
 def spin(node: Node) -> None:
     """
     Serve the node until shutdown; a failing callback is logged, and the node goes on.
@@ -92,8 +103,11 @@ def run_node(make_node: Callable[[], Node], args: Optional[List[str]] = None) ->
         # of its own, which can race the executor's shutdown and crash the process (about 1
         # in 100 SIGINTs here). Without it SIGINT raises KeyboardInterrupt in this thread and
         # SIGTERM is mapped to the same; the spin loop wakes every SPIN_TIMEOUT to notice.
+        # SIGINT's handler is installed here too: a process started with SIGINT ignored (a
+        # background job of a shell without job control, and its children) gets none from
+        # Python, and would then only stop when killed; rclpy's handler catches it always.
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-        signal.signal(signal.SIGTERM, signal.default_int_handler)
+        raise_on_signals()
     except Exception as error:  # rclpy's RCLError (a private type): bad --ros-args or file
         line = init_error_line(error, sys.argv if args is None else args)
         get_logger(NODE_NAME).fatal(f'cannot start: {line}')

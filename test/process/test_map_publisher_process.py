@@ -79,6 +79,18 @@ def test_the_planner_plans_on_the_example_office_from_map_publisher(tmp_path, do
     assert '/map' in text and "frame 'map'" in text, text
 
 
+def test_map_publisher_started_with_sigint_ignored_still_stops_on_sigint(tmp_path, domain):
+    # As the planner (test_node_process.py): a background job starts with SIGINT ignored.
+    ignore = ('import os, signal, sys; signal.signal(signal.SIGINT, signal.SIG_IGN); '
+              'os.execvp(sys.argv[1], sys.argv[1:])')
+    with ChildProcess(domain=domain, workdir=tmp_path,
+                      command=[sys.executable, '-c', ignore, str(EXECUTABLE), '--map',
+                               'example']) as publisher:
+        assert publisher.wait_for_output('publishing map office', STARTUP_TIMEOUT), \
+            publisher.output()
+        stop(publisher, signal.SIGINT)
+
+
 def test_own_map_by_parameters_in_another_frame_and_topic_ends_on_sigterm(tmp_path, domain,
                                                                           probe):
     """map_server's parameter names (yaml_filename, frame_id) and a remapped topic."""

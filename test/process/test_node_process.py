@@ -18,10 +18,14 @@ client, :class:`apf_dwa_planner.ros.client.PlannerProcess` and
 """
 
 import signal
+import sys
 
+from apf_dwa_planner.ros import client
+from apf_dwa_planner.ros.client import planner_command
 import numpy as np
 from process_harness import ANSWER_TIMEOUT
 from process_harness import cpu_seconds
+from process_harness import EXIT_TIMEOUT
 from process_harness import other_domain
 from process_harness import PlannerProcess
 from process_harness import probe_in
@@ -55,6 +59,22 @@ def test_planner_process_plans_and_exits_cleanly_on_sigint(tmp_path, domain, pro
         np.testing.assert_allclose(answer.optimized[-1], (6.0, 0.0))
         text = proc.interrupt()
     assert 'goal SUCCESS' in text or 'replan SUCCESS' in text, text
+
+
+def test_planner_started_with_sigint_ignored_still_stops_on_sigint(tmp_path, domain, probe):
+    # A shell without job control starts a background job (``make demo &`` in a script)
+    # with SIGINT ignored, and its children inherit that; Python then installs no handler
+    # of its own. The node must stop on SIGINT all the same, as rclpy's handler would.
+    ignore = ('import os, signal, sys; signal.signal(signal.SIGINT, signal.SIG_IGN); '
+              'os.execvp(sys.argv[1], sys.argv[1:])')
+    command = [sys.executable, '-c', ignore, *planner_command()]
+    with client.PlannerProcess('--params-file', str(PARAMS_FILE), domain=domain,
+                               workdir=tmp_path, command=command,
+                               env={'PYTHONPATH': str(REPO)}) as proc:
+        watch(probe, proc)
+        code, text = proc.stop(signal.SIGINT, EXIT_TIMEOUT)
+    assert code == 0, f'exit code {code} after SIGINT\n{text}'
+    assert 'Traceback' not in text, text
 
 
 def test_unknown_parameter_in_the_params_file_is_named_in_a_warning(tmp_path, domain):
