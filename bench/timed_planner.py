@@ -18,12 +18,12 @@ Run ``python bench/timed_planner.py --ros-args -p name:=value ...``.
 from __future__ import annotations
 
 import json
-import signal
 import sys
 import time
 from typing import Dict, List, Tuple
 
 from apf_dwa_planner.ros.node import PlannerNode
+from apf_dwa_planner.ros.startup import raise_on_signals
 import numpy as np
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -44,7 +44,7 @@ def entity_name(entity: object) -> str:
 def main() -> int:
     """Spin the node with every callback timed until SIGINT; print the report."""
     rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    raise_on_signals()          # as the planner: SIGINT even where it started ignored
     node = PlannerNode()
     executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
