@@ -11,7 +11,7 @@ tests) is described in :mod:`~apf_dwa_planner.core.grid`.
 from __future__ import annotations
 
 import math
-from typing import List, Optional, Tuple
+from typing import Any, List, Optional, Tuple
 
 from apf_dwa_planner.core.field import Arc
 from apf_dwa_planner.core.forces import repulsive_magnitude
@@ -31,6 +31,11 @@ import numpy.typing as npt
 
 REPULSION_DEPTH = 0.25
 """Depth, in cells, of a drawn edge's nearest occupied centre inside the edge (calibrated)."""
+
+
+def _flat_view(array: npt.NDArray[Any]) -> memoryview:
+    """Return a flat memoryview of the array (of a C-contiguous copy where it is not one)."""
+    return np.ascontiguousarray(array).reshape(-1).data
 
 
 class GridField:
@@ -84,6 +89,12 @@ class GridField:
         self._origin = complex(x, y)
         self._to_map = complex(math.cos(yaw), -math.sin(yaw))
         self._to_world = complex(math.cos(yaw), math.sin(yaw))
+        # Flat views of the per-cell arrays for the walk's single-point questions: an item
+        # of a memoryview is a Python number at a third of the cost of indexing the array.
+        self._cols = prepared.occupied.shape[1]
+        self._flat_distance = _flat_view(prepared.distance)
+        self._flat_nearest_row = _flat_view(prepared.nearest_row)
+        self._flat_nearest_col = _flat_view(prepared.nearest_col)
         self.anchor = complex(math.inf, math.inf)
         self.near: List[Tuple[complex, float]] = []
         self._segments = MapSegments(prepared.distance, prepared.nearest_row,
@@ -173,11 +184,18 @@ class GridField:
             Unit vector from ``p`` towards the nearest occupied cell's centre (0 on it).
 
         """
-        row, col, centre = self._cell(p)
-        lower = (float(self._distance[row, col]) - abs(p - centre) - self.disc_radius
-                 - self._rounding)
-        nearest = self._centre(int(self._nearest_row[row, col]),
-                               int(self._nearest_col[row, col]))
+        # _cell and _centre written out (the walk asks this at every step), same arithmetic.
+        m = (p - self._origin) * self._to_map
+        h = self.h
+        rows, cols = self._occupied.shape
+        col = min(max(int(math.floor(m.real / h)) + 1, 0), cols - 1)
+        row = min(max(int(math.floor(m.imag / h)) + 1, 0), rows - 1)
+        centre = complex((col - 0.5) * h, (row - 0.5) * h) * self._to_world + self._origin
+        flat = row * cols + col
+        lower = self._flat_distance[flat] - abs(p - centre) - self.disc_radius - self._rounding
+        nearest = (complex((self._flat_nearest_col[flat] - 0.5) * h,
+                           (self._flat_nearest_row[flat] - 0.5) * h) * self._to_world
+                   + self._origin)
         offset = nearest - p
         dist = abs(offset)
         return lower, dist - self.disc_radius, (offset / dist if dist > 0.0 else 0j)
@@ -229,8 +247,10 @@ class GridField:
         lower, upper, towards = self._map_clearance(p)
         rho = upper + self._rho_shift
         force = -repulsive_magnitude(rho, k_rep, inv_rho_0) * towards if towards else 0j
-        circles, circle_force = self.circles.probe(p, k_rep, inv_rho_0)
         value = lower if lower >= self.step_reach else self._exact_map_clearance(p, upper)
+        if not self.circles.near:           # the circles' pass would give (reach, 0j)
+            return min(value, self.reach), force + 0j
+        circles, circle_force = self.circles.probe(p, k_rep, inv_rho_0)
         return min(value, circles, self.reach), force + circle_force
 
     def repulsive_potential(self, q: complex, k_rep: float, inv_rho_0: float) -> float:
