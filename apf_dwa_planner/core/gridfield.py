@@ -154,9 +154,12 @@ class GridField:
         span = int(math.ceil((radius + self.disc_radius) / self.h)) + 1
         r0, c0 = max(row - span, 0), max(col - span, 0)
         block = self._boundary[r0:row + span + 1, c0:col + span + 1]
-        rr, cc = np.nonzero(block)
-        if len(rr) == 0:
+        # np.nonzero's order (row-major), from the flat indices: np.nonzero of a 2-D slice
+        # costs several times flatnonzero of its copy.
+        flat = np.flatnonzero(block)
+        if len(flat) == 0:
             return []
+        rr, cc = np.divmod(flat, block.shape[1])
         m = ((cc + c0 - 0.5) * self.h) + 1j * ((rr + r0 - 0.5) * self.h)
         centres = m * self._to_world + self._origin
         close = np.abs(centres - p) - self.disc_radius <= radius
