@@ -374,7 +374,8 @@ class GridField:
         c1 = min(int(math.ceil(m.real.max() / h + grow)) + 2, cols)
         r0 = max(int(math.floor(m.imag.min() / h - grow)) + 1, 0)
         r1 = min(int(math.ceil(m.imag.max() / h + grow)) + 2, rows)
-        rr, cc = np.nonzero(self._boundary[r0:r1, c0:c1])
+        flat = np.flatnonzero(self._boundary[r0:r1, c0:c1])    # as in discs_near
+        rr, cc = np.divmod(flat, max(c1 - c0, 1))
         centres = (((cc + c0 - 0.5) * h + 1j * ((rr + r0 - 0.5) * h)) * self._to_world
                    + self._origin)
         return centres, np.full(len(centres), self.disc_radius)
