@@ -166,6 +166,8 @@ def summary_text(results: Dict[str, Dict[str, Any]], n_random: int, quick: bool,
         if 'error' in rt:
             lines.append(f'ROS round trip: not measured: {rt["error"]}')
         else:
+            ov = rt['overhead_ms']
+            ov_met = ov['median'] <= 2.0 and ov['p95'] <= 5.0
             lines += [
                 f'ROS round trip ({rt["answered"]} goals, 25 obstacles, node in another '
                 f'process; {rt["lost"]} lost, {rt["correct"]}/{rt["answered"]} agree with the '
@@ -175,10 +177,23 @@ def summary_text(results: Dict[str, Dict[str, Any]], n_random: int, quick: bool,
                 f'  of which planning (planning_time_ms): median '
                 f'{fmt(rt["planning_ms"]["median"], 2)} ms, p95 '
                 f'{fmt(rt["planning_ms"]["p95"], 2)} ms; the rest (transport, messages, '
-                f'executors): median {fmt(rt["overhead_ms"]["median"], 2)} ms',
+                f'executors): median {fmt(rt["overhead_ms"]["median"], 2)} ms, p95 '
+                f'{fmt(rt["overhead_ms"]["p95"], 2)} ms (target of issue 16: median <= 2 ms, '
+                f'p95 <= 5 ms: {"met" if ov_met else "NOT met"})',
                 f'  round trip p95 target of issue 8 (<= 15 ms with 25 obstacles): '
                 f'{targets.verdict_text(targets.verdict("ros_p95_ms", rt["latency_ms"]["p95"]))}',
             ]
+            split = rt.get('split', {})
+            counted = max((st['n'] for st in split.values()), default=0)
+            if counted:
+                lines.append(f'  where the time goes ({counted} goals; marks of the node and '
+                             f'the client, from the system clock both read):')
+                lines.append(table(['step (ms)', 'median', 'p95', 'max'],
+                                   [[label, fmt(st['median']), fmt(st['p95']), fmt(st['max'])]
+                                    for label, st in split.items()]))
+            else:
+                lines.append('  where the time goes: no marks (the node printed no TIMINGS '
+                             'line; it did not exit cleanly)')
     return '\n'.join(lines)
 
 
