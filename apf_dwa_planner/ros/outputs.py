@@ -4,7 +4,8 @@ What the node publishes: both paths, the status and the planning markers, in one
 :class:`Outputs` owns the node's publishers (``raw_path``, ``optimized_path``,
 ``planning_status``, ``planning_markers``) and publishes an answer in the contract's order:
 both paths first, then the status (``apf_dwa_msgs_notes/README.md``), with one log line per
-status (info for the ``OK`` codes, a warning otherwise).
+status (info for the ``OK`` codes, a warning otherwise), written by
+:class:`~apf_dwa_planner.ros.loglines.LineLogger`.
 
 Paths go out as serialized bytes (:func:`~apf_dwa_planner.ros.wire.path_bytes`: no Python
 object per pose), once :func:`~apf_dwa_planner.ros.wire.wire_matches` has found at start-up
@@ -18,6 +19,7 @@ from typing import Optional, Sequence, Tuple, Union
 
 from apf_dwa_planner.core import PlanResult
 from apf_dwa_planner.ros.conversions import path_to_msg
+from apf_dwa_planner.ros.loglines import LineLogger
 from apf_dwa_planner.ros.plan_markers import clear_markers
 from apf_dwa_planner.ros.plan_markers import planning_markers
 from apf_dwa_planner.ros.qos import MARKERS_QOS
@@ -60,6 +62,8 @@ class Outputs:
 
     def __init__(self, node: Node, frame_id: str) -> None:
         self._logger = node.get_logger()
+        self._lines = LineLogger(self._logger, 'answer', __file__,
+                                 Outputs.answer.__code__.co_firstlineno)
         self.as_bytes = wire_matches(frame_id)
         """Whether paths are published as serialized bytes."""
         if not self.as_bytes:
@@ -109,9 +113,9 @@ class Outputs:
         if times is not None:
             times.mark('status')
         if ok:
-            self._logger.info(line)
+            self._lines.info(line)
         else:
-            self._logger.warning(line)
+            self._lines.warning(line)
         if times is not None:
             times.mark('logged')
 
