@@ -249,18 +249,41 @@ def _flat(cells: List[Tuple[int, int]], cols: int) -> npt.NDArray[np.intp]:
     return np.array([(r + 1) * (cols + 2) + (c + 1) for r, c in cells], dtype=np.intp)
 
 
-def _distinct(cells: npt.NDArray[np.intp], stamp: npt.NDArray[np.intp]
-              ) -> npt.NDArray[np.intp]:
+def _distinct(cells: npt.NDArray[np.intp], stamp: npt.NDArray[np.intp],
+              order: Optional[npt.NDArray[np.intp]] = None) -> npt.NDArray[np.intp]:
     """
     Return ``cells`` without repeats, in linear time (no sort).
 
     ``stamp`` is scratch space of the grid's size: every occurrence writes its position
     into its cell's entry, one of the writes to each entry stays, and the one occurrence
-    that finds its own position there is kept (whichever write stayed).
+    that finds its own position there is kept (whichever write stayed). ``order``, when
+    given, is ``arange(n)`` for an ``n`` of at least ``len(cells)`` (the positions, kept
+    from one call to the next).
     """
-    order = np.arange(len(cells))
+    if order is None or len(order) < len(cells):
+        order = np.arange(len(cells))
+    order = order[:len(cells)]
     stamp[cells] = order
     return cells[stamp[cells] == order]
+
+
+def _box(cells: npt.NDArray[np.intp], cols: int) -> Tuple[int, int, int, int]:
+    """Rows and columns ``(top, bottom, left, right)`` of the box round flat ``cells``."""
+    rows, columns = np.divmod(cells, cols)
+    return int(rows.min()), int(rows.max()), int(columns.min()), int(columns.max())
+
+
+def _apart(cells: npt.NDArray[np.intp], cols: int, box: Tuple[int, int, int, int]) -> int:
+    """
+    Chessboard distance in cells from flat ``cells`` (not empty) to a box (:func:`_box`).
+
+    That is the fewest king's moves from one of the cells into the box; 0 when one is in it.
+    """
+    top, bottom, left, right = box
+    rows, columns = np.divmod(cells, cols)
+    down = np.maximum(rows - bottom, top - rows)
+    across = np.maximum(columns - right, left - columns)
+    return max(0, int(np.maximum(down, across).min()))
 
 
 class Flood:
@@ -291,9 +314,11 @@ class Flood:
         framed = _framed(free)
         self._steps = _steps(framed)
         self._straight = self._steps[[1, 3, 4, 6]] if octagonal else self._steps
+        self._octagonal = octagonal
         self._open = framed.reshape(-1)             # free and not reached yet
         self._dist = np.full(framed.size, -1, dtype=np.int32)
         self._stamp = np.zeros(framed.size, dtype=np.intp)
+        self._order = np.arange(8 * 1024)           # positions for _distinct
         self._frontier = np.unique(_flat(sources, self.cols))
         self._dist[self._frontier] = 0
         self._open[self._frontier] = False
@@ -321,23 +346,42 @@ class Flood:
         Grow until a target is reached, wave ``until`` is done, or nothing is left.
 
         ``deadline`` is called every 16 waves and raises to stop.
+
+        Two shortcuts keep a wave's numpy calls few; neither changes a wave:
+
+        * A wave moves the frontier by one row and one column at most, so no target is
+          reached before as many waves as the frontier's chessboard distance to the targets'
+          bounding box (:func:`_apart`): the targets are looked up only then.
+        * A 4-connected wave reaches few cells twice (about one in eight on maps, against
+          three in five for an 8-connected one), so its frontier keeps its repeats: the next
+          wave's cells are the same, and that 8-connected wave drops them
+          (:func:`_distinct`).
         """
         goal = _flat(targets, self.cols) if targets else None
+        box = _box(goal, self.cols + 2) if goal is not None else None
         dist, unseen, stamp = self._dist, self._open, self._stamp
-        frontier = self._frontier
+        steps, straight, octagonal = self._steps, self._straight, self._octagonal
+        frontier, wave = self._frontier, self.wave
+        look = wave                             # the wave after which targets are looked up
         while len(frontier):
-            if goal is not None and (dist[goal] >= 0).any():
+            if goal is not None and box is not None and wave >= look:
+                if (dist[goal] >= 0).any():
+                    break
+                look = wave + max(1, _apart(frontier, self.cols + 2, box))
+            if until is not None and wave >= until:
                 break
-            if until is not None and self.wave >= until:
-                break
-            self.wave += 1
-            if deadline is not None and self.wave % 16 == 0:
+            wave = self.wave = wave + 1
+            if deadline is not None and wave % 16 == 0:
                 deadline()
-            moves = self._straight if self.wave % 2 == 0 else self._steps
-            ahead = (frontier[:, None] + moves).ravel()
-            frontier = _distinct(ahead[unseen[ahead]], stamp)
+            along = octagonal and wave % 2 == 0
+            ahead = (frontier[:, None] + (straight if along else steps)).ravel()
+            frontier = ahead[unseen[ahead]]
+            if not along:
+                if len(frontier) > len(self._order):
+                    self._order = np.arange(2 * len(frontier))
+                frontier = _distinct(frontier, stamp, self._order)
             unseen[frontier] = False
-            dist[frontier] = self.wave
+            dist[frontier] = wave
             self._frontier = frontier
 
 
@@ -453,13 +497,14 @@ def sealed(free: BoolArray, cell: Tuple[int, int],
 def cell_path(dist: npt.NDArray[np.int32], target: Tuple[int, int]) -> List[Tuple[int, int]]:
     """Cells from a source to ``target`` down the wavefront distances (target last)."""
     rows, cols = dist.shape
+    wave = dist.item                            # a Python int: cheaper than a numpy scalar
     path = [target]
     row, col = target
-    while dist[row, col] > 0:
-        here = dist[row, col]
+    while wave(row, col) > 0:
+        below = wave(row, col) - 1
         for dr, dc in _NEIGHBOURS:
             r, c = row + dr, col + dc
-            if 0 <= r < rows and 0 <= c < cols and dist[r, c] == here - 1:
+            if 0 <= r < rows and 0 <= c < cols and wave(r, c) == below:
                 row, col = r, c
                 break
         path.append((row, col))

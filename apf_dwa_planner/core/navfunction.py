@@ -91,11 +91,12 @@ class Navigation:
         Returns the sources reached (empty when the flood ran out first: no way on the
         conservative cells).
         """
-        flood = self.flood
+        flood, waves = self.flood, self.flood.waves
         flood.grow(sources, deadline=self.deadline)
-        reached = [c for c in sources if flood.waves[c] >= 0]
+        found = [int(waves[c]) for c in sources]
+        reached = [c for c, wave in zip(sources, found) if wave >= 0]
         if reached:
-            low = min(int(flood.waves[c]) for c in reached)
+            low = min(wave for wave in found if wave >= 0)
             flood.grow(until=low + math.ceil(DETOUR / self.grid.cell) + 3,
                        deadline=self.deadline)
         return reached
