@@ -23,7 +23,8 @@ of discs that contains every disc that can decide the answer: the answers are th
 from __future__ import annotations
 
 import math
-from typing import Dict, Tuple
+import weakref
+from typing import Any, Dict, Optional, Tuple
 
 from apf_dwa_planner.core.geometry import BoolArray
 from apf_dwa_planner.core.geometry import ComplexArray
@@ -41,7 +42,14 @@ CHUNK = 8
 COARSE = 16
 """Segments in a call from which the coarse first pass of :class:`MapSegments` pays."""
 
+SPARSE = 16384
+"""Samples in a coarse pass from which its sparse look (:data:`STRIDE`) pays."""
+
+STRIDE = 8
+"""Stride of the coarse pass's sparse look, before it looks at every sample."""
+
 _OFFSETS: Dict[int, Tuple[FloatArray, IntArray, IntArray]] = {}
+_CELLS: Dict[int, Tuple[Any, IntArray, Dict[Tuple[float, complex, complex], ComplexArray]]] = {}
 
 
 def offsets(radius: float) -> Tuple[FloatArray, IntArray, IntArray]:
@@ -146,10 +154,40 @@ def exact_clearance(points: ComplexArray, rows: IntArray, cols: IntArray, upper:
     return out
 
 
+def boundary_cells(boundary: BoolArray, h: float, to_world: complex, origin: complex
+                   ) -> Tuple[IntArray, ComplexArray]:
+    """
+    Find the cells of ``boundary`` and their world centres, once per array and frame.
+
+    Kept while the array lives: a weak reference tells it from a later array at the same
+    ``id``. The array must not change afterwards (a prepared map's never does).
+
+    Returns
+    -------
+    cells : ndarray of int, shape (B,)
+        ``np.flatnonzero(boundary)``, increasing.
+    centres : ndarray of complex, shape (B,)
+        Their centres in m, computed as :func:`_centres` does (the same bits).
+
+    """
+    key = id(boundary)
+    found = _CELLS.get(key)
+    if found is None or found[0]() is not boundary:
+        found = (weakref.ref(boundary, lambda _: _CELLS.pop(key, None)),
+                 np.flatnonzero(boundary), {})
+        _CELLS[key] = found
+    _, cells, frames = found
+    centres = frames.get((h, to_world, origin))
+    if centres is None:
+        r, c = np.divmod(cells, boundary.shape[1])
+        centres = frames[(h, to_world, origin)] = _centres(r, c, h, to_world, origin)
+    return cells, centres
+
+
 def segments_exact(starts: ComplexArray, ends: ComplexArray, segment: IntArray,
-                   rows: IntArray, cols: IntArray, reach: float, boundary: BoolArray,
-                   h: float, disc_radius: float, margin: float, to_world: complex,
-                   origin: complex) -> BoolArray:
+                   cells: IntArray, reach: float, boundary: BoolArray, h: float,
+                   disc_radius: float, margin: float, to_world: complex, origin: complex,
+                   table: Optional[Tuple[IntArray, ComplexArray]] = None) -> BoolArray:
     """
     Run the rectangle test of segments against the boundary discs near their weak samples.
 
@@ -159,8 +197,8 @@ def segments_exact(starts: ComplexArray, ends: ComplexArray, segment: IntArray,
         The segments in m.
     segment : ndarray of int, shape (W,)
         Segment of every weak sample, non-decreasing, the samples of a segment in order.
-    rows, cols : ndarray of int, shape (W,)
-        Framed cell of every weak sample.
+    cells : ndarray of int, shape (W, 2)
+        Framed cell (column, row) of every weak sample.
     reach : float
         Distance in cells from a weak sample's cell within which a disc's centre must lie
         to fail the test near it.
@@ -170,6 +208,8 @@ def segments_exact(starts: ComplexArray, ends: ComplexArray, segment: IntArray,
         Cell side, disc radius and the rectangle's half-width in m.
     to_world, origin : complex
         The map frame's rotation and origin.
+    table : (ndarray of int, ndarray of complex), optional
+        :func:`boundary_cells` of ``boundary`` in this frame, found here when omitted.
 
     Returns
     -------
@@ -180,30 +220,33 @@ def segments_exact(starts: ComplexArray, ends: ComplexArray, segment: IntArray,
     clear = np.ones(len(starts), dtype=bool)
     if len(segment) == 0:
         return clear
+    flat, centres = boundary_cells(boundary, h, to_world, origin) if table is None else table
     # Boxes: every CHUNK consecutive weak samples of a segment, grown by the reach.
-    first, count = _groups(segment, len(starts))
-    _, place = _ranges(count)
-    box = np.flatnonzero(place % CHUNK == 0)
-    lo_r = np.minimum.reduceat(rows, box)
-    hi_r = np.maximum.reduceat(rows, box)
-    lo_c = np.minimum.reduceat(cols, box)
-    hi_c = np.maximum.reduceat(cols, box)
+    first, _ = _groups(segment, len(starts))
+    box = np.flatnonzero((np.arange(len(segment)) - first[segment]) % CHUNK == 0)
     n_rows, n_cols = boundary.shape
     grow = int(math.ceil(reach))
-    lo_r, lo_c = np.maximum(lo_r - grow, 0), np.maximum(lo_c - grow, 0)
-    hi_r, hi_c = np.minimum(hi_r + grow, n_rows - 1), np.minimum(hi_c + grow, n_cols - 1)
-    height, width = hi_r - lo_r + 1, hi_c - lo_c + 1
-    owner, place = _ranges(height * width)
-    across = width[owner]
-    down = place // across
-    r = lo_r[owner] + down
-    c = lo_c[owner] + (place - down * across)
-    hit = np.flatnonzero(boundary[r, c])
-    if len(hit) == 0:
+    lo = np.minimum.reduceat(cells, box)
+    lo -= grow
+    np.maximum(lo, 0, out=lo)
+    hi = np.maximum.reduceat(cells, box)
+    hi += grow
+    np.minimum(hi, (n_cols - 1, n_rows - 1), out=hi)
+    # The boundary cells of a box, row by row: the run of ``flat`` (sorted) between the
+    # row's first and last cell in the box, the same cells in the same order as a scan of
+    # the box would find.
+    owner, down = _ranges(hi[:, 1] - lo[:, 1] + 1)
+    line = lo[owner]
+    line[:, 1] += down
+    line[:, 1] *= n_cols
+    begin = np.searchsorted(flat, line[:, 1] + line[:, 0])
+    sizes = np.searchsorted(flat, line[:, 1] + hi[owner, 0], 'right') - begin
+    which, place = _ranges(sizes)
+    if len(which) == 0:
         return clear
-    seg = segment[box][owner[hit]]
+    seg = segment[box][owner[which]]
     mid, rotation, half_length = rectangle_frames(starts, ends)
-    local = (_centres(r[hit], c[hit], h, to_world, origin) - mid[seg]) * rotation[seg]
+    local = (centres[begin[which] + place] - mid[seg]) * rotation[seg]
     fails = fold_distance(local, half_length[seg], margin) < disc_radius
     clear[seg[fails]] = False
     return clear
@@ -250,24 +293,78 @@ class MapSegments:
         self.boundary = boundary
         self.h, self.disc_radius, self.rounding = h, disc_radius, rounding
         self.origin, self.to_map, self.to_world = origin, to_map, to_world
+        self._top = np.array([self.cols - 0.5, self.rows - 0.5])       # frame's far side
+        self._edge = np.array([self.cols - 1.0, self.rows - 1.0])      # map's far side
 
-    def _samples(self, a: ComplexArray, d: ComplexArray, step: float
-                 ) -> Tuple[FloatArray, FloatArray, IntArray, IntArray, IntArray, IntArray]:
+    def _samples(self, a: ComplexArray, d: ComplexArray, counts: IntArray, stride: int = 1,
+                 keep: bool = True) -> Tuple[FloatArray, IntArray, IntArray, bool]:
         """
-        Sample segments ``a + t d`` (framed cell units) at most ``step`` cells apart.
+        Sample segments ``a + t d`` (framed cell units) at samples ``0, stride, ...``.
 
-        Returns their coordinates, the index of each segment's first sample, the samples
-        per segment and every sample's flat framed cell.
+        Sample ``j`` of a segment of ``counts`` samples is at ``t = j / max(counts - 1, 1)``,
+        computed as ``a + d t`` whatever the stride.
+
+        Returns
+        -------
+        uv : ndarray, shape (N, 2)
+            The samples (column and row coordinates); moved onto the frame unless ``keep``.
+        first : ndarray of int, shape (S,)
+            The index of each segment's first sample.
+        cell : ndarray of int, shape (N, 2)
+            Every sample's framed cell (column, row), that of the point moved onto the frame.
+        within : bool
+            Whether every sample lies in the map's rectangle (``False`` unless ``keep``).
+
         """
-        counts = np.ceil(np.abs(d) / step).astype(np.intp) + 1
-        first = np.cumsum(counts) - counts
-        owner = np.repeat(np.arange(len(a)), counts)
-        share = (np.arange(len(owner)) - first[owner]) / np.maximum(counts - 1, 1)[owner]
-        u = a.real[owner] + d.real[owner] * share
-        v = a.imag[owner] + d.imag[owner] * share
-        cell = (np.clip(v, 0.0, self.rows - 0.5).astype(np.intp) * self.cols
-                + np.clip(u, 0.0, self.cols - 0.5).astype(np.intp))
-        return u, v, first, counts, owner, cell
+        n = counts if stride == 1 else (counts - 1) // stride + 1
+        first = np.cumsum(n) - n
+        # j / max(counts - 1, 1) in float64, exactly as from integers (all below 2**53).
+        share = np.arange(float(first[-1] + n[-1]))
+        share -= np.repeat(first, n)
+        if stride > 1:
+            share *= stride
+        share /= np.repeat(np.maximum(counts - 1, 1), n)
+        # Both coordinates at once (a complex array is its (real, imag) pairs in memory),
+        # each with the same operations as alone: a.real + d.real * t.
+        uv = np.repeat(d.view(np.float64).reshape(-1, 2), n, axis=0)
+        uv *= share[:, None]
+        uv += np.repeat(a.view(np.float64).reshape(-1, 2), n, axis=0)
+        if not keep:
+            np.maximum(uv, 0.0, out=uv)
+            return uv, first, np.minimum(uv, self._top, out=uv).astype(np.intp), False
+        # The samples span their segments' end points (rounding is monotone, so a + d t
+        # lies between a and a + d for 0 <= t <= 1): their extremes are the end points'.
+        within = bool(uv.min() >= 1.0 and uv[:, 0].max() <= self.cols - 1.0
+                      and uv[:, 1].max() <= self.rows - 1.0)
+        if within:              # in the map's rectangle (see clear): on the frame already
+            return uv, first, uv.astype(np.intp), within
+        return uv, first, np.minimum(np.maximum(uv, 0.0), self._top).astype(np.intp), within
+
+    def _flat(self, cell: IntArray) -> IntArray:
+        """Return the flat indices of framed cells (column, row)."""
+        flat = cell[:, 1] * self.cols
+        flat += cell[:, 0]
+        return flat
+
+    def _lowest(self, a: ComplexArray, d: ComplexArray, counts: IntArray, bar: float
+                ) -> npt.NDArray[np.float32]:
+        """
+        Return the lowest ``D`` at each segment's samples, or one below ``bar`` if any.
+
+        On a call of at least :data:`SPARSE` samples every :data:`STRIDE` th sample is looked
+        at first: a segment with one below ``bar`` has its lowest below it too, and the
+        look at every sample skips it.
+        """
+        if int(counts.sum()) < SPARSE:
+            _, first, cell, _ = self._samples(a, d, counts, keep=False)
+            return np.minimum.reduceat(self.distance[self._flat(cell)], first)
+        _, first, cell, _ = self._samples(a, d, counts, STRIDE, keep=False)
+        low = np.minimum.reduceat(self.distance[self._flat(cell)], first)
+        alive = np.flatnonzero(low >= bar)
+        if len(alive):
+            _, first, cell, _ = self._samples(a[alive], d[alive], counts[alive], keep=False)
+            low[alive] = np.minimum.reduceat(self.distance[self._flat(cell)], first)
+        return low
 
     def clear(self, starts: ComplexArray, ends: ComplexArray, margin: float) -> BoolArray:
         """
@@ -280,47 +377,51 @@ class MapSegments:
 
         """
         h, r = self.h, self.disc_radius
+        if len(starts) == 0:
+            return np.zeros(0, dtype=bool)
         # Framed cell units: framed cell (row, col) spans [col, col + 1) x [row, row + 1).
         a = (starts - self.origin) * (self.to_map / h) + (1 + 1j)
         d = (ends - starts) * (self.to_map / h)
-        clear = np.zeros(len(starts), dtype=bool)
-        open_ = np.arange(len(starts))
-        if len(starts) == 0:
-            return clear
-        if margin > h and len(starts) >= COARSE:
-            _, _, first, _, _, cell = self._samples(a, d, margin / h)
-            low = np.minimum.reduceat(self.distance[cell], first)
-            half = h * math.sqrt(0.5)
-            clear = low >= margin + 0.5 * margin + half + r + self.rounding
-            open_ = np.flatnonzero(~clear & (low >= margin + r - half))
-            if len(open_) == 0:
-                return clear
-        a, d = a[open_], d[open_]
-        u, v, first, counts, owner, cell = self._samples(a, d, 1.0)
-        col, row = cell % self.cols, cell // self.cols
-        lower = (self.distance[cell] - h * np.hypot(u - col - 0.5, v - row - 0.5) - r
+        if not (margin > h and len(starts) >= COARSE):
+            return self._fine(starts, ends, a, d, margin)
+        half = h * math.sqrt(0.5)
+        bar = margin + r - half
+        low = self._lowest(a, d, np.ceil(np.abs(d) / (margin / h)).astype(np.intp) + 1, bar)
+        clear = low >= margin + 0.5 * margin + half + r + self.rounding
+        open_ = np.flatnonzero(~clear & (low >= bar))
+        if len(open_):
+            clear[open_] = self._fine(starts[open_], ends[open_], a[open_], d[open_], margin)
+        return clear
+
+    def _fine(self, starts: ComplexArray, ends: ComplexArray, a: ComplexArray, d: ComplexArray,
+              margin: float) -> BoolArray:
+        """Run the test of :meth:`clear` on samples a cell apart, then near weak ones."""
+        h, r = self.h, self.disc_radius
+        counts = np.ceil(np.abs(d)).astype(np.intp) + 1          # a cell apart at most
+        uv, first, cell, within = self._samples(a, d, counts)
+        flat = self._flat(cell)
+        part = uv - cell
+        part -= 0.5
+        lower = (self.distance[flat] - h * np.hypot(part[:, 0], part[:, 1]) - r
                  - self.rounding)
-        upper = h * np.hypot(u - self.nearest_col[cell] - 0.5,
-                             v - self.nearest_row[cell] - 0.5) - r
-        ends_u = np.concatenate([a.real, (a + d).real])
-        ends_v = np.concatenate([a.imag, (a + d).imag])
-        if not (ends_u.min() >= 1.0 and ends_u.max() <= self.cols - 1.0
-                and ends_v.min() >= 1.0 and ends_v.max() <= self.rows - 1.0):
+        upper = h * np.hypot(uv[:, 0] - self.nearest_col[flat] - 0.5,
+                             uv[:, 1] - self.nearest_row[flat] - 0.5) - r
+        if not within:
             # Off the map (its rectangle, framed cells 1 to C - 2) is occupied.
-            off = (u < 1.0) | (u > self.cols - 1.0) | (v < 1.0) | (v > self.rows - 1.0)
+            off = (uv < 1.0).any(axis=1) | (uv > self._edge).any(axis=1)
             lower[off] = upper[off] = -math.inf
         gaps = h * np.abs(d) / np.maximum(counts - 1, 1)
-        sure = np.minimum.reduceat(lower, first) - 0.5 * gaps >= margin
-        blocked = np.minimum.reduceat(upper, first) < margin
-        clear[open_[sure]] = True
-        keep = ~(sure | blocked)
-        if not keep.any():
+        clear = np.minimum.reduceat(lower, first) - 0.5 * gaps >= margin      # sure
+        keep = ~(clear | (np.minimum.reduceat(upper, first) < margin))      # nor blocked
+        open_ = np.flatnonzero(keep)
+        if len(open_) == 0:
             return clear
-        weak = np.flatnonzero((lower - 0.5 * gaps[owner] < margin) & keep[owner])
-        segment = (np.cumsum(keep) - 1)[owner[weak]]
+        weak = np.flatnonzero((lower - 0.5 * np.repeat(gaps, counts) < margin)
+                              & np.repeat(keep, counts))
+        segment = np.repeat(np.cumsum(keep) - 1, counts)[weak]
         reach = (margin + 0.5 * h + r) / h + math.sqrt(0.5)
-        open_ = open_[keep]
-        clear[open_] = segments_exact(starts[open_], ends[open_], segment, row[weak], col[weak],
-                                      reach, self.boundary, h, r, margin, self.to_world,
-                                      self.origin)
+        clear[open_] = segments_exact(starts[open_], ends[open_], segment, cell[weak], reach,
+                                      self.boundary, h, r, margin, self.to_world, self.origin,
+                                      boundary_cells(self.boundary, h, self.to_world,
+                                                     self.origin))
         return clear

@@ -1,0 +1,76 @@
+"""The exact rectangle test of segments on maps: its shortcuts give the same answers."""
+
+import gc
+
+from apf_dwa_planner.core import mapexact
+from apf_dwa_planner.core import PlannerConfig
+from apf_dwa_planner.core.geometry import segments_clear
+from apf_dwa_planner.core.grid import OccupancyMap
+from apf_dwa_planner.core.grid import PreparedMap
+from apf_dwa_planner.core.gridfield import GridField
+import numpy as np
+import pytest
+
+MARGIN = PlannerConfig().safety_margin
+
+
+def office(seed):
+    """Make a 6 m x 5 m map at 0.05 m of a dozen random walls."""
+    rng = np.random.default_rng(seed)
+    values = np.zeros((100, 120), dtype=np.int8)
+    for _ in range(12):
+        r, c = rng.integers(0, 96), rng.integers(0, 116)
+        if rng.random() < 0.5:
+            values[r:r + 2, c:c + rng.integers(10, 40)] = 100
+        else:
+            values[r:r + rng.integers(10, 40), c:c + 2] = 100
+    return OccupancyMap.from_values(values, 0.05, (0.3, -0.2, 0.3))
+
+
+def cell_discs(grid):
+    """Return every occupied cell's disc as (x, y, r) rows (world frame)."""
+    h = grid.resolution
+    rows, cols = np.nonzero(grid.occupied)
+    centres = [grid.to_world(complex((c + 0.5) * h, (r + 0.5) * h)) for r, c in zip(rows, cols)]
+    return np.array([[z.real, z.imag, h * np.sqrt(0.5)] for z in centres])
+
+
+@pytest.mark.parametrize('seed', range(3))
+def test_the_sparse_look_of_a_large_call_keeps_every_answer(seed, monkeypatch):
+    grid = office(seed)
+    prepared = PreparedMap(grid)
+    field = GridField(prepared, 2.5, 1.0, np.zeros((0, 3)), safety_reach=1.0)
+    rng = np.random.default_rng(seed)
+    inside = np.array([grid.to_world(complex(x, y)) for x, y in
+                       rng.uniform([0.3, 0.3], [5.7, 4.7], size=(5000, 2))])
+    a, b = inside[:2500], inside[2500:]
+    keep = ((field.global_clearance(np.c_[a.real, a.imag]) >= MARGIN)
+            & (field.global_clearance(np.c_[b.real, b.imag]) >= MARGIN))
+    a, b = a[keep], b[keep]
+    samples = np.ceil(np.abs(b - a) / MARGIN).sum()
+    assert samples >= mapexact.SPARSE                          # the sparse look runs
+    ours = field.segments_clear_map(a, b, MARGIN)
+    monkeypatch.setattr(mapexact, 'SPARSE', 10 ** 12)          # every sample at once
+    assert field.segments_clear_map(a, b, MARGIN).tolist() == ours.tolist()
+    # and as the rectangle test against the cell discs (ends keep the margin)
+    reference = segments_clear(np.c_[a.real, a.imag], np.c_[b.real, b.imag],
+                               cell_discs(grid), MARGIN)
+    assert ours.tolist() == reference.tolist()
+    assert 0 < ours.sum() < len(ours)
+
+
+def test_the_boundary_cells_are_found_once_and_for_their_own_array():
+    boundary = np.zeros((6, 7), dtype=bool)
+    boundary[2, 3] = boundary[4, 1] = True
+    cells, centres = mapexact.boundary_cells(boundary, 0.1, 1.0, 0.0)
+    assert cells.tolist() == [2 * 7 + 3, 4 * 7 + 1]
+    assert np.allclose(centres, [0.25 + 0.15j, 0.05 + 0.35j])
+    again = mapexact.boundary_cells(boundary, 0.1, 1.0, 0.0)
+    assert again[0] is cells and again[1] is centres           # kept
+    turned = mapexact.boundary_cells(boundary, 0.1, 1j, 0.0)[1]
+    assert np.allclose(turned, centres * 1j)                   # one table per frame
+    del boundary, again
+    gc.collect()
+    other = np.zeros((6, 7), dtype=bool)
+    other[0, 0] = True
+    assert mapexact.boundary_cells(other, 0.1, 1.0, 0.0)[0].tolist() == [0]
