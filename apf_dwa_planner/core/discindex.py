@@ -8,8 +8,9 @@ Points and centres are complex numbers ``x + 1j * y`` in m.
 
 from __future__ import annotations
 
+import bisect
 import math
-from typing import Optional, Sequence, Tuple
+from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 import numpy.typing as npt
@@ -47,41 +48,53 @@ class DiscIndex:
         self.all = np.arange(len(radii))
         self.size = max(2.0 * self.reach, 1e-9)
         self.bucketed = len(radii) > self.SMALL
-        self.listed = list(zip(centres.tolist(), radii.tolist()))
+        # The plain Python questions of :meth:`deepest` are for few discs only.
+        self.listed = [] if self.bucketed else list(zip(centres.tolist(), radii.tolist()))
         if self.bucketed:
             keys = np.floor(np.stack([centres.real, centres.imag]) / self.size).astype(np.int64)
             self.low = (int(keys[0].min()), int(keys[1].min()))
             self.rows = int(keys[1].max()) - self.low[1] + 1      # buckets in a column
             flat = (keys[0] - self.low[0]) * self.rows + (keys[1] - self.low[1])
             self.order = np.argsort(flat, kind='stable')
-            self.keys = flat[self.order]
-            self.columns = np.unique(keys[0] - self.low[0])
+            # Python lists, bisected in Python: a question looks at a few columns only.
+            self.keys: List[int] = flat[self.order].tolist()
+            self.columns: List[int] = np.unique(keys[0] - self.low[0]).tolist()
 
     def near(self, points: Sequence[complex]) -> npt.NDArray[np.intp]:
-        """Return the indices of the discs that may touch the bounding box of ``points``."""
+        """
+        Return the indices of the discs that may touch the bounding box of ``points``.
+
+        The discs come column of buckets by column, in the order of the index; the array
+        may be a view of the index's own, not to be written.
+        """
         if not self.bucketed:
             return self.all
         size, reach = self.size, self.reach
-        x0 = math.floor((min(p.real for p in points) - reach) / size) - self.low[0]
-        x1 = math.floor((max(p.real for p in points) + reach) / size) - self.low[0]
-        y0 = max(math.floor((min(p.imag for p in points) - reach) / size) - self.low[1], 0)
-        y1 = min(math.floor((max(p.imag for p in points) + reach) / size) - self.low[1],
-                 self.rows - 1)
+        xs = [p.real for p in points]
+        ys = [p.imag for p in points]
+        x0 = math.floor((min(xs) - reach) / size) - self.low[0]
+        # Columns past the last with discs hold none.
+        x1 = min(math.floor((max(xs) + reach) / size) - self.low[0], self.columns[-1])
+        y0 = max(math.floor((min(ys) - reach) / size) - self.low[1], 0)
+        y1 = min(math.floor((max(ys) + reach) / size) - self.low[1], self.rows - 1)
         if y0 > y1:
             return self.all[:0]
+        columns: Sequence[int]
         if x1 - x0 + 1 <= len(self.columns):
-            columns = np.arange(max(x0, 0), x1 + 1)
+            columns = range(max(x0, 0), x1 + 1)
         else:
-            columns = self.columns[(self.columns >= x0) & (self.columns <= x1)]
-        begin = np.searchsorted(self.keys, columns * self.rows + y0, 'left')
-        end = np.searchsorted(self.keys, columns * self.rows + y1, 'right')
-        counts = end - begin
-        total = int(counts.sum())
-        if total == 0:
+            columns = self.columns[bisect.bisect_left(self.columns, x0):
+                                   bisect.bisect_right(self.columns, x1)]
+        keys, rows = self.keys, self.rows
+        slices = []
+        for column in columns:
+            begin = bisect.bisect_left(keys, column * rows + y0)
+            end = bisect.bisect_right(keys, column * rows + y1, begin)
+            if begin < end:
+                slices.append(self.order[begin:end])
+        if not slices:
             return self.all[:0]
-        # The slices order[begin[k]:end[k]], one after the other.
-        shift = np.repeat(begin - (np.cumsum(counts) - counts), counts)
-        return self.order[np.arange(total) + shift]
+        return slices[0] if len(slices) == 1 else np.concatenate(slices)
 
     def cuts(self, points: Sequence[complex], skip: Tuple[int, ...]
              ) -> Tuple[npt.NDArray[np.intp], npt.NDArray[np.float64]]:
@@ -97,11 +110,18 @@ class DiscIndex:
 
         """
         near = self.near(points)
-        depth = self.radii[near] - _polyline_distances(points, self.centres[near]) - 1e-12
-        for index in skip:
-            depth[near == index] = -1.0
+        centres = self.centres[near]
+        distances = (segment_distances(points[0], points[1], centres) if len(points) == 2
+                     else _polyline_distances(points, centres))
+        depth = self.radii[near] - distances - 1e-12
         cut = depth > 0.0
-        return near[cut], depth[cut]
+        found, depth = near[cut], depth[cut]
+        if len(found) and skip:
+            listed = found.tolist()
+            if any(index in skip for index in listed):
+                keep = np.array([index not in skip for index in listed])
+                found, depth = found[keep], depth[keep]
+        return found, depth
 
     def deepest(self, points: Sequence[complex], skip: Tuple[int, ...]
                 ) -> Optional[Tuple[float, int]]:
@@ -157,7 +177,14 @@ def _deepest_plain(points: Sequence[complex], discs: Sequence[Tuple[complex, flo
 
 def _piece_distances(points: Sequence[complex], centres: npt.NDArray[np.complex128]
                      ) -> npt.NDArray[np.float64]:
-    """Distance in m from every centre to every piece of the polyline, shape (pieces, D)."""
+    """
+    Distance in m from every centre to every piece of the polyline, shape (pieces, D).
+
+    The parameter of the nearest point is clamped to [0, 1] by :func:`numpy.maximum` and
+    :func:`numpy.minimum` (cheaper than :func:`numpy.clip`); they keep ``-0.0`` where the clip
+    gives ``0.0``, which changes only the signs of zeros in the nearest point, not the
+    distances.
+    """
     vertices = np.array(points, dtype=np.complex128)
     a = vertices[:-1, None]
     delta = vertices[1:] - vertices[:-1]
@@ -165,8 +192,25 @@ def _piece_distances(points: Sequence[complex], centres: npt.NDArray[np.complex1
     # A piece of length 0 is its point: t = 0 there.
     along = ((centres[None, :] - a) * delta.conjugate()[:, None]).real \
         / np.where(length2 == 0.0, 1.0, length2)[:, None]
-    t = np.clip(along, 0.0, 1.0)
+    t = np.minimum(np.maximum(along, 0.0), 1.0)
     distances: npt.NDArray[np.float64] = np.abs(centres[None, :] - (a + t * delta[:, None]))
+    return distances
+
+
+def segment_distances(a: complex, b: complex, centres: npt.NDArray[np.complex128]
+                      ) -> npt.NDArray[np.float64]:
+    """
+    Distance in m from every centre to the segment ``a -> b``, shape (D,).
+
+    :func:`_piece_distances` of one piece, the same values: its scalars (the piece, its
+    conjugate and squared length) by the same IEEE operations in Python, one at a time, and
+    every operation with the centres in numpy as there.
+    """
+    delta = b - a
+    length2 = delta.real * delta.real + delta.imag * delta.imag
+    along = ((centres - a) * delta.conjugate()).real / (length2 if length2 != 0.0 else 1.0)
+    t = np.minimum(np.maximum(along, 0.0), 1.0)
+    distances: npt.NDArray[np.float64] = np.abs(centres - (a + t * delta))
     return distances
 
 

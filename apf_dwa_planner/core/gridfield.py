@@ -463,7 +463,7 @@ class GridShortcuts(DiscShortcuts):
         """List the circles and the map's discs within ``slack`` of the box of ``points``."""
         super().keep_near(points, slack)
         centres, radii = self.field.discs_in_box(np.array(points), slack)
-        self.listed = self.listed + list(zip(centres.tolist(), radii.tolist()))
+        self.listed.extend(zip(centres.tolist(), radii.tolist()))   # a new list every call
 
     def verify(self, path: FloatArray) -> bool:
         """Whether every segment of ``path`` keeps the margin from the map and the circles."""

@@ -90,7 +90,10 @@ class DiscShortcuts:
         return gap < spread + SQRT2 * self.margin + self.radii[near] + TIE
 
     def keep_near(self, points: List[complex], slack: float) -> None:
-        """List the obstacles within ``slack`` of the bounding box of ``points``."""
+        """List the obstacles within ``slack`` of the bounding box of ``points`` (a new list)."""
+        if len(self.radii) == 0:                       # a map without circles
+            self.listed = []
+            return
         xs = [p.real for p in points]
         ys = [p.imag for p in points]
         low = complex(min(xs), min(ys))

@@ -25,6 +25,7 @@ from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 from apf_dwa_planner.core.discindex import _piece_distances
 from apf_dwa_planner.core.discindex import DiscIndex
+from apf_dwa_planner.core.discindex import segment_distances
 import numpy as np
 import numpy.typing as npt
 
@@ -60,6 +61,9 @@ goes round it counter-clockwise (the disc on its left), -1 clockwise."""
 Cut = Tuple[float, int, int]
 """A disc that cuts the string: (depth in m, insertion position, disc index)."""
 
+_SIGNS = np.array([[1.0], [-1.0]])
+"""The two signs of a tangent's normal, the one :func:`tangent` tries first in row 0."""
+
 
 def _tangent_turns(start: Anchor, centres: npt.NDArray[np.complex128],
                    radii: npt.NDArray[np.float64], sense: int, ahead: complex
@@ -68,25 +72,28 @@ def _tangent_turns(start: Anchor, centres: npt.NDArray[np.complex128],
     How far the tangent from ``start`` to each disc (in ``sense``) turns away from ``ahead``.
 
     The turn is counted positive away from the discs (clockwise for discs on the left,
-    ``sense`` +1); ``-inf`` where no such tangent exists. As :func:`tangent`, for many discs.
+    ``sense`` +1); ``-inf`` where no such tangent exists. As :func:`tangent`, for many discs:
+    both signs of the normal at once (row 0 the first that :func:`tangent` tries), each
+    element by the same operations as there, the first sign that runs forwards taken.
     """
     ca, ra, sa, _ = start
     offset = centres - ca
     dist = np.abs(offset)
-    k = sense * radii - sa * ra
+    sr = sense * radii
+    k = sr - sa * ra
     with np.errstate(divide='ignore', invalid='ignore'):
-        beta = np.arccos(np.clip(k / dist, -1.0, 1.0))
-    base = np.angle(offset)
-    out = np.full(len(centres), -np.inf)
+        # np.clip(k / dist, -1, 1) without its wrapper: the same values, NaN kept.
+        beta = np.arccos(np.minimum(np.maximum(k / dist, -1.0), 1.0))
+    base = np.arctan2(offset.imag, offset.real)                  # np.angle(offset)
     unit = ahead / abs(ahead) if ahead != 0 else 1.0 + 0j
-    done = ~((dist > np.abs(k)) & (dist > 0.0))
-    for sign in (1.0, -1.0):
-        n = np.exp(1j * (base + sign * beta))
-        u = -1j * n
-        forward = (((centres - sense * radii * n) - (ca - sa * ra * n)) * u.conjugate()).real
-        take = ~done & (forward >= 0.0)
-        out[take] = -sense * np.angle(u[take] * unit.conjugate())
-        done |= take
+    n = np.exp(1j * (base + _SIGNS * beta))                     # shape (2, D)
+    u = -1j * n
+    forward = (((centres - sr * n) - (ca - sa * ra * n)) * u.conjugate()).real >= 0.0
+    exists = (dist > np.abs(k)) & (dist > 0.0)
+    turn = np.where(forward[0], u[0], u[1]) * unit.conjugate()
+    turns = -sense * np.arctan2(turn.imag, turn.real)              # np.angle(turn)
+    out: npt.NDArray[np.float64] = np.where(exists & (forward[0] | forward[1]), turns,
+                                            -np.inf)
     return out
 
 
@@ -184,8 +191,32 @@ def _seed_sides(vertices: Sequence[complex], centres: npt.NDArray[np.complex128]
     return np.where(cross > 0.0, 1, -1)
 
 
+class _SeedSides:
+    """
+    :func:`_seed_sides` of the discs of one pull, each measured once and then remembered.
+
+    A disc's side is its own column of the pieces' distances (its nearest piece and the sign
+    of one cross product), so measuring it alone or among others gives the same value.
+    """
+
+    def __init__(self, vertices: Sequence[complex], centres: npt.NDArray[np.complex128]
+                 ) -> None:
+        self.vertices = vertices
+        self.centres = centres
+        self.known = np.zeros(len(centres), dtype=np.int64)     # 0: not measured yet
+
+    def of(self, discs: npt.NDArray[np.intp]) -> npt.NDArray[np.int64]:
+        """Return the seed's side (+1 or -1) of each of ``discs`` (distinct indices)."""
+        out = self.known[discs]
+        missing = out == 0
+        if missing.any():
+            new = discs[missing]
+            out[missing] = self.known[new] = _seed_sides(self.vertices, self.centres[new])
+        return out
+
+
 def _wrap(anchors: List[Anchor], k: int, a: complex, b: complex, index: DiscIndex,
-          vertices: Sequence[complex], deadline: Optional[Callable[[], None]] = None
+          sides: _SeedSides, deadline: Optional[Callable[[], None]] = None
           ) -> Optional[Tuple[float, int, int]]:
     """
     Return the disc to wrap where the tangent ``a -> b`` of anchors ``k, k + 1`` is cut.
@@ -209,7 +240,7 @@ def _wrap(anchors: List[Anchor], k: int, a: complex, b: complex, index: DiscInde
     discs, depth = index.cuts((a, b), (start[3], end[3]))
     if len(discs) == 0:
         return None
-    senses = _senses(discs, index, (end, start), vertices)
+    senses = _senses(discs, index, (end, start), sides)
     deepest = int(np.argmax(depth))
     sense = int(senses[deepest])
     pick = discs[senses == sense]
@@ -231,7 +262,7 @@ def _wrap(anchors: List[Anchor], k: int, a: complex, b: complex, index: DiscInde
         more = _within(index, leg[0], reach, WRAP_BAND * index.reach,
                        (start[3], end[3], first))
         if len(more):
-            more = more[_senses(more, index, (end, start), vertices) == sense]
+            more = more[_senses(more, index, (end, start), sides) == sense]
         found = _farthest_turn(start, more, index, sense, b - a) if len(more) else None
         if found is None or not found[1] > top + TURN_TIE:
             break
@@ -248,7 +279,7 @@ def _within(index: DiscIndex, a: complex, b: complex, extra: float, skip: Tuple[
     near = index.near((low, high))
     if len(near) == 0:
         return near
-    gap = _piece_distances((a, b), index.centres[near])[0] - index.radii[near]
+    gap = segment_distances(a, b, index.centres[near]) - index.radii[near]
     keep = gap < extra
     for k in skip:
         keep &= near != k
@@ -256,10 +287,12 @@ def _within(index: DiscIndex, a: complex, b: complex, extra: float, skip: Tuple[
 
 
 def _senses(discs: npt.NDArray[np.intp], index: DiscIndex, neighbours: Sequence[Anchor],
-            vertices: Sequence[complex]) -> npt.NDArray[np.int64]:
+            sides: _SeedSides) -> npt.NDArray[np.int64]:
     """Sense of each disc on a tangent: the seed's side, or the first overlapping neighbour's."""
+    senses = sides.of(discs)
+    if not any(neighbour[2] for neighbour in neighbours):
+        return senses
     centres, radii = index.centres[discs], index.radii[discs]
-    senses = _seed_sides(vertices, centres)
     for neighbour in neighbours:                   # the first that overlaps decides
         if neighbour[2]:
             senses = np.where(np.abs(neighbour[0] - centres) < neighbour[1] + radii,
@@ -278,22 +311,51 @@ def _farthest_turn(start: Anchor, discs: npt.NDArray[np.intp], index: DiscIndex,
     centres = index.centres[discs]
     turns = _tangent_turns(start, centres, index.radii[discs], sense, ahead)
     top = float(turns.max())
-    if not np.isfinite(top):
+    if not math.isfinite(top):
         return None
     # Discs in line (a straight wall) turn alike: the string leaves the line at its far end.
     ties = np.flatnonzero(turns >= top - TURN_TIE)
-    best = ties[int(np.argmax(np.abs(centres[ties] - start[0])))]
+    best = ties[int(np.argmax(np.abs(centres[ties] - start[0])))] if len(ties) > 1 else ties[0]
     return int(discs[best]), float(turns[best])
 
 
-def _legs(anchors: List[Anchor]) -> Optional[List[Tuple[complex, complex]]]:
+def _legs(anchors: List[Anchor],
+          known: Dict[Tuple[int, int, int, int], Optional[Tuple[complex, complex]]]
+          ) -> Optional[List[Tuple[complex, complex]]]:
+    """
+    Return the tangents between consecutive anchors, ``None`` where one does not exist.
+
+    ``known`` remembers the tangents of the pull by the anchors' discs and senses (an anchor
+    is its disc and sense: its centre and radius are the disc's), so that a round computes
+    only the tangents of the anchors it added or dropped.
+    """
     legs = []
     for a, b in zip(anchors, anchors[1:]):
-        leg = tangent(a, b)
+        key = (a[3], a[2], b[3], b[2])
+        if key in known:
+            leg = known[key]
+        else:
+            leg = known[key] = tangent(a, b)
         if leg is None:
             return None
         legs.append(leg)
     return legs
+
+
+def _slack(anchors: List[Anchor], legs: List[Tuple[complex, complex]], k: int,
+           bends: Dict[Tuple[int, ...], bool]) -> bool:
+    """
+    Whether the string bends at anchor ``k`` against its sense (the anchor is slack).
+
+    ``bends`` remembers the answer by the discs and senses of anchors ``k - 1, k, k + 1``,
+    which fix the two legs (see :func:`_legs`).
+    """
+    before, here, after = anchors[k - 1], anchors[k], anchors[k + 1]
+    key = (before[3], before[2], here[3], here[2], after[3], after[2])
+    if key not in bends:
+        bends[key] = here[2] * _turn(legs[k - 1][1] - legs[k - 1][0],
+                                     legs[k][1] - legs[k][0]) < -1e-12
+    return bends[key]
 
 
 def _arc(anchor: Anchor, arrive: complex, leave: complex) -> List[complex]:
@@ -355,22 +417,23 @@ def taut_path(vertices: Sequence[complex], discs: Sequence[Tuple[complex, float]
     room = np.minimum(np.abs(centres - vertices[0]), np.abs(centres - vertices[-1])) - radii
     radii += np.clip(room, 0.0, CLEARANCE_SLACK)
     index = DiscIndex(centres, radii)
+    sides = _SeedSides(vertices, centres)
     anchors = _seed_anchors(vertices, index, deadline)
     tested: Dict[Tuple[Tuple[int, int], ...], Optional[Tuple[Any, ...]]] = {}
+    known: Dict[Tuple[int, int, int, int], Optional[Tuple[complex, complex]]] = {}
+    bends: Dict[Tuple[int, ...], bool] = {}
     for _ in range(MAX_ROUNDS):
         if deadline is not None:
             deadline()
-        legs = _legs(anchors)
+        legs = _legs(anchors, known)
         if legs is None:
             return None
-        slack = [k for k in range(1, len(anchors) - 1)
-                 if anchors[k][2] * _turn(legs[k - 1][1] - legs[k - 1][0],
-                                          legs[k][1] - legs[k][0]) < -1e-12]
+        slack = [k for k in range(1, len(anchors) - 1) if _slack(anchors, legs, k, bends)]
         if slack:
             for k in reversed(slack):
                 del anchors[k]
             continue
-        cut = _deepest_cut(anchors, legs, index, tested, vertices if chains else (), deadline)
+        cut = _deepest_cut(anchors, legs, index, tested, sides if chains else None, deadline)
         if cut is None:
             out = [vertices[0]]
             for k in range(1, len(anchors) - 1):
@@ -392,13 +455,13 @@ def taut_path(vertices: Sequence[complex], discs: Sequence[Tuple[complex, float]
 def _deepest_cut(anchors: List[Anchor], legs: List[Tuple[complex, complex]],
                  index: DiscIndex,
                  tested: Dict[Tuple[Tuple[int, int], ...], Optional[Tuple[Any, ...]]],
-                 vertices: Sequence[complex] = (),
+                 sides: Optional[_SeedSides] = None,
                  deadline: Optional[Callable[[], None]] = None) -> Optional[Tuple[int, int, int]]:
     """
     Return the disc that cuts a tangent or an arc deepest: (position, disc index, sense).
 
     The sense is 0 for a tangent (to be decided by the caller) and the arc's for an arc;
-    ``None`` when nothing is cut. Given the seed's ``vertices`` (chains of discs), the disc
+    ``None`` when nothing is cut. Given the seed's ``sides`` (chains of discs), the disc
     of a tangent and its sense are those of :func:`_wrap` (its depth that of the deepest).
     ``deadline`` is called every :data:`CHECK_EVERY` tangents or arcs tested.
     """
@@ -410,8 +473,9 @@ def _deepest_cut(anchors: List[Anchor], legs: List[Tuple[complex, complex]],
         if key not in tested:
             if deadline is not None and len(tested) % CHECK_EVERY == 0:
                 deadline()
-            tested[key] = (_wrap(anchors, k, a, b, index, vertices, deadline) if vertices
-                           else index.deepest((a, b), (anchors[k][3], anchors[k + 1][3])))
+            tested[key] = (
+                _wrap(anchors, k, a, b, index, sides, deadline) if sides is not None
+                else index.deepest((a, b), (anchors[k][3], anchors[k + 1][3])))
         hit = tested[key]
         if hit is not None and (best is None or hit[0] > best[0]):
             best = (hit[0], k + 1, hit[1], hit[2] if len(hit) > 2 else 0)
