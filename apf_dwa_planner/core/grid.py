@@ -54,6 +54,7 @@ from typing import Any, Callable, Dict, Hashable, Optional, Sequence, Tuple
 
 from apf_dwa_planner.core.distance import nearest_occupied
 from apf_dwa_planner.core.geometry import BoolArray
+from apf_dwa_planner.core.mapexact import boundary_cells
 import numpy as np
 import numpy.typing as npt
 
@@ -170,15 +171,33 @@ class OccupancyMap:
         """Return (rows, cols)."""
         return self.occupied.shape[0], self.occupied.shape[1]
 
+    def frame(self) -> Tuple[complex, complex, complex]:
+        """
+        Return the map frame as complex numbers: its origin, and the rotations both ways.
+
+        Returns
+        -------
+        origin : complex
+            ``x + 1j * y`` of the origin in m.
+        to_map, to_world : complex
+            ``exp(-1j * yaw)`` and ``exp(1j * yaw)``: a world point ``p`` is
+            ``(p - origin) * to_map`` in the map frame, a map point ``m`` is
+            ``m * to_world + origin`` in the world.
+
+        """
+        x, y, yaw = self.origin
+        return (complex(x, y), complex(math.cos(yaw), -math.sin(yaw)),
+                complex(math.cos(yaw), math.sin(yaw)))
+
     def to_map(self, p: complex) -> complex:
         """Return the point ``p`` (world frame, m) in the map frame."""
-        x, y, yaw = self.origin
-        return (p - complex(x, y)) * complex(math.cos(yaw), -math.sin(yaw))
+        origin, to_map, _ = self.frame()
+        return (p - origin) * to_map
 
     def to_world(self, m: complex) -> complex:
         """Return the map-frame point ``m`` (m) in the world frame."""
-        x, y, yaw = self.origin
-        return m * complex(math.cos(yaw), math.sin(yaw)) + complex(x, y)
+        origin, _, to_world = self.frame()
+        return m * to_world + origin
 
     def contains(self, p: complex) -> bool:
         """Whether ``p`` (world frame) lies on the map."""
@@ -386,6 +405,10 @@ class PreparedMap:
     nearest_row, nearest_col : ndarray of int16 (int32 beyond 32,764 cells a side)
         Framed row and column of a nearest occupied cell of each framed cell (the cell
         itself when occupied).
+    boundary_cells : (ndarray of int, ndarray of complex)
+        The flat indices of the framed boundary cells, increasing, and their centres in the
+        world frame in m (:func:`~apf_dwa_planner.core.mapexact.boundary_cells`): the exact
+        tests of every plan look their discs up there.
     memo : Memo
         What plans on this map derived from it and may reuse (its navigation grids).
 
@@ -398,6 +421,7 @@ class PreparedMap:
     rounding: float
     nearest_row: npt.NDArray[np.integer]
     nearest_col: npt.NDArray[np.integer]
+    boundary_cells: Tuple[npt.NDArray[np.intp], npt.NDArray[np.complex128]]
     memo: Memo
 
     def __init__(self, grid: OccupancyMap) -> None:
@@ -487,3 +511,5 @@ class PreparedMap:
         # (nearest_occupied): lower bounds give up 2**-22 of the largest.
         largest = float(self.distance.max())
         self.rounding = largest * 2.0 ** -22 + 1e-12
+        origin, _, to_world = grid.frame()
+        self.boundary_cells = boundary_cells(self.boundary, grid.resolution, to_world, origin)

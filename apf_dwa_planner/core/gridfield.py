@@ -85,10 +85,7 @@ class GridField:
         self._rounding = prepared.rounding
         self._nearest_row = prepared.nearest_row
         self._nearest_col = prepared.nearest_col
-        x, y, yaw = grid.origin
-        self._origin = complex(x, y)
-        self._to_map = complex(math.cos(yaw), -math.sin(yaw))
-        self._to_world = complex(math.cos(yaw), math.sin(yaw))
+        self._origin, self._to_map, self._to_world = grid.frame()
         # Flat views of the per-cell arrays for the walk's single-point questions: an item
         # of a memoryview is a Python number at a third of the cost of indexing the array.
         self._cols = prepared.occupied.shape[1]
@@ -100,7 +97,7 @@ class GridField:
         self._segments = MapSegments(prepared.distance, prepared.nearest_row,
                                      prepared.nearest_col, prepared.boundary, self.h,
                                      self.disc_radius, prepared.rounding, self._origin,
-                                     self._to_map, self._to_world)
+                                     self._to_map, self._to_world, prepared.boundary_cells)
 
     # --- cells ---------------------------------------------------------------------------
 

@@ -23,8 +23,7 @@ of discs that contains every disc that can decide the answer: the answers are th
 from __future__ import annotations
 
 import math
-import weakref
-from typing import Any, Dict, Optional, Tuple
+from typing import Dict, Optional, Tuple
 
 from apf_dwa_planner.core.geometry import BoolArray
 from apf_dwa_planner.core.geometry import ComplexArray
@@ -49,7 +48,6 @@ STRIDE = 8
 """Stride of the coarse pass's sparse look, before it looks at every sample."""
 
 _OFFSETS: Dict[int, Tuple[FloatArray, IntArray, IntArray]] = {}
-_CELLS: Dict[int, Tuple[Any, IntArray, Dict[Tuple[float, complex, complex], ComplexArray]]] = {}
 
 
 def offsets(radius: float) -> Tuple[FloatArray, IntArray, IntArray]:
@@ -157,10 +155,10 @@ def exact_clearance(points: ComplexArray, rows: IntArray, cols: IntArray, upper:
 def boundary_cells(boundary: BoolArray, h: float, to_world: complex, origin: complex
                    ) -> Tuple[IntArray, ComplexArray]:
     """
-    Find the cells of ``boundary`` and their world centres, once per array and frame.
+    Find the cells of ``boundary`` and their world centres.
 
-    Kept while the array lives: a weak reference tells it from a later array at the same
-    ``id``. The array must not change afterwards (a prepared map's never does).
+    A prepared map finds them once (:class:`~apf_dwa_planner.core.grid.PreparedMap`), in its
+    own frame, for every plan's exact tests.
 
     Returns
     -------
@@ -170,18 +168,9 @@ def boundary_cells(boundary: BoolArray, h: float, to_world: complex, origin: com
         Their centres in m, computed as :func:`_centres` does (the same bits).
 
     """
-    key = id(boundary)
-    found = _CELLS.get(key)
-    if found is None or found[0]() is not boundary:
-        found = (weakref.ref(boundary, lambda _: _CELLS.pop(key, None)),
-                 np.flatnonzero(boundary), {})
-        _CELLS[key] = found
-    _, cells, frames = found
-    centres = frames.get((h, to_world, origin))
-    if centres is None:
-        r, c = np.divmod(cells, boundary.shape[1])
-        centres = frames[(h, to_world, origin)] = _centres(r, c, h, to_world, origin)
-    return cells, centres
+    cells = np.flatnonzero(boundary)
+    rows, cols = np.divmod(cells, boundary.shape[1])
+    return cells, _centres(rows, cols, h, to_world, origin)
 
 
 def segments_exact(starts: ComplexArray, ends: ComplexArray, segment: IntArray,
@@ -279,13 +268,17 @@ class MapSegments:
         Cell side, disc radius and the rounding bound of ``distance``, in m.
     origin, to_map, to_world : complex
         The map frame's origin and rotations.
+    table : (ndarray of int, ndarray of complex), optional
+        :func:`boundary_cells` of ``boundary`` in this frame (a prepared map's); found
+        here when omitted.
 
     """
 
     def __init__(self, distance: npt.NDArray[np.float32], nearest_row: npt.NDArray[np.integer],
                  nearest_col: npt.NDArray[np.integer], boundary: BoolArray, h: float,
                  disc_radius: float, rounding: float, origin: complex, to_map: complex,
-                 to_world: complex) -> None:
+                 to_world: complex, table: Optional[Tuple[IntArray, ComplexArray]] = None
+                 ) -> None:
         self.rows, self.cols = distance.shape
         self.distance = distance.reshape(-1)
         self.nearest_row = nearest_row.reshape(-1)
@@ -293,6 +286,8 @@ class MapSegments:
         self.boundary = boundary
         self.h, self.disc_radius, self.rounding = h, disc_radius, rounding
         self.origin, self.to_map, self.to_world = origin, to_map, to_world
+        self.table = table if table is not None else boundary_cells(boundary, h, to_world,
+                                                                    origin)
         self._top = np.array([self.cols - 0.5, self.rows - 0.5])       # frame's far side
         self._edge = np.array([self.cols - 1.0, self.rows - 1.0])      # map's far side
 
@@ -422,6 +417,5 @@ class MapSegments:
         reach = (margin + 0.5 * h + r) / h + math.sqrt(0.5)
         clear[open_] = segments_exact(starts[open_], ends[open_], segment, cell[weak], reach,
                                       self.boundary, h, r, margin, self.to_world, self.origin,
-                                      boundary_cells(self.boundary, h, self.to_world,
-                                                     self.origin))
+                                      self.table)
         return clear

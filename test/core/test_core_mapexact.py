@@ -1,7 +1,5 @@
 """The exact rectangle test of segments on maps: its shortcuts give the same answers."""
 
-import gc
-
 from apf_dwa_planner.core import mapexact
 from apf_dwa_planner.core import PlannerConfig
 from apf_dwa_planner.core.geometry import segments_clear
@@ -59,18 +57,27 @@ def test_the_sparse_look_of_a_large_call_keeps_every_answer(seed, monkeypatch):
     assert 0 < ours.sum() < len(ours)
 
 
-def test_the_boundary_cells_are_found_once_and_for_their_own_array():
+def test_the_boundary_cells_and_their_centres_in_the_frame():
     boundary = np.zeros((6, 7), dtype=bool)
     boundary[2, 3] = boundary[4, 1] = True
     cells, centres = mapexact.boundary_cells(boundary, 0.1, 1.0, 0.0)
     assert cells.tolist() == [2 * 7 + 3, 4 * 7 + 1]
     assert np.allclose(centres, [0.25 + 0.15j, 0.05 + 0.35j])
-    again = mapexact.boundary_cells(boundary, 0.1, 1.0, 0.0)
-    assert again[0] is cells and again[1] is centres           # kept
     turned = mapexact.boundary_cells(boundary, 0.1, 1j, 0.0)[1]
-    assert np.allclose(turned, centres * 1j)                   # one table per frame
-    del boundary, again
-    gc.collect()
-    other = np.zeros((6, 7), dtype=bool)
-    other[0, 0] = True
-    assert mapexact.boundary_cells(other, 0.1, 1.0, 0.0)[0].tolist() == [0]
+    assert np.allclose(turned, centres * 1j)
+
+
+def test_a_prepared_map_finds_its_boundary_cells_once_in_its_own_frame():
+    occupied = np.zeros((9, 12), dtype=bool)
+    occupied[3:5, 4:9] = True
+    grid = OccupancyMap(occupied, 0.05, (1.5, -2.0, 0.7))
+    prepared = PreparedMap(grid)
+    origin, _, to_world = grid.frame()
+    cells, centres = prepared.boundary_cells
+    again = mapexact.boundary_cells(prepared.boundary, 0.05, to_world, origin)
+    assert cells.tolist() == again[0].tolist() == np.flatnonzero(prepared.boundary).tolist()
+    assert centres.tobytes() == again[1].tobytes()
+    # the centres are the cells' own, in the world frame (framed cell (r, c) is (r-1, c-1))
+    rows, cols = np.divmod(cells, prepared.boundary.shape[1])
+    for r, c, z in zip(rows.tolist(), cols.tolist(), centres.tolist()):
+        assert abs(z - grid.to_world(complex((c - 0.5) * 0.05, (r - 0.5) * 0.05))) < 1e-12
