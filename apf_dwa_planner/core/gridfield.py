@@ -480,6 +480,24 @@ class GridShortcuts(DiscShortcuts):
         clear &= self.field.segments_clear_map(starts, targets, self.margin)
         return clear
 
+    def fans(self, anchors: ComplexArray, targets: ComplexArray) -> BoolArray:
+        """
+        Which shortcuts ``anchors[i] -> targets[k]`` keep the margin, shape (A, K).
+
+        Row ``i`` is :meth:`fan` of ``anchors[i]``: the circles' fans one by one, the map's
+        segments of every row in one call (each segment's answer is its own, whichever
+        segments share the call).
+        """
+        clear = np.ones((len(anchors), len(targets)), dtype=bool)
+        if clear.size == 0:
+            return clear
+        for row, anchor in zip(clear, anchors):
+            row &= super().fan(anchor, targets)
+        clear &= self.field.segments_clear_map(np.repeat(anchors, len(targets)),
+                                               np.tile(targets, len(anchors)),
+                                               self.margin).reshape(clear.shape)
+        return clear
+
     def keep_near(self, points: List[complex], slack: float) -> None:
         """List the circles and the map's discs within ``slack`` of the box of ``points``."""
         super().keep_near(points, slack)

@@ -308,32 +308,37 @@ class MapSegments:
         cell : ndarray of int, shape (N, 2)
             Every sample's framed cell (column, row), that of the point moved onto the frame.
         within : bool
-            Whether every sample lies in the map's rectangle (``False`` unless ``keep``).
+            Whether every sample lies in the map's rectangle, by its segment's end points
+            (``False`` unless ``keep``).
 
         """
         n = counts if stride == 1 else (counts - 1) // stride + 1
-        first = np.cumsum(n) - n
+        first = n.cumsum()
+        first -= n
+        # The samples span their segments' end points (rounding is monotone, so a + d t
+        # lies between a and a + d for 0 <= t <= 1): inside the map's rectangle when both
+        # end points of every segment are (then no clip moves a sample: see clear).
+        ends = (a + d).view(np.float64).reshape(-1, 2)
+        ours = a.view(np.float64).reshape(-1, 2)
+        within = bool(min(ours.min(), ends.min()) >= 1.0) and bool(
+            (np.maximum(ours.max(axis=0), ends.max(axis=0)) <= self._edge).all())
         # j / max(counts - 1, 1) in float64, exactly as from integers (all below 2**53).
         share = np.arange(float(first[-1] + n[-1]))
-        share -= np.repeat(first, n)
+        share -= first.repeat(n)
         if stride > 1:
             share *= stride
-        share /= np.repeat(np.maximum(counts - 1, 1), n)
+        share /= np.maximum(counts - 1, 1).repeat(n)
         # Both coordinates at once (a complex array is its (real, imag) pairs in memory),
         # each with the same operations as alone: a.real + d.real * t.
-        uv = np.repeat(d.view(np.float64).reshape(-1, 2), n, axis=0)
+        uv = d.view(np.float64).reshape(-1, 2).repeat(n, axis=0)
         uv *= share[:, None]
-        uv += np.repeat(a.view(np.float64).reshape(-1, 2), n, axis=0)
+        uv += ours.repeat(n, axis=0)
+        if within:
+            return uv, first, uv.astype(np.intp), keep
         if not keep:
             np.maximum(uv, 0.0, out=uv)
             return uv, first, np.minimum(uv, self._top, out=uv).astype(np.intp), False
-        # The samples span their segments' end points (rounding is monotone, so a + d t
-        # lies between a and a + d for 0 <= t <= 1): their extremes are the end points'.
-        within = bool(uv.min() >= 1.0 and uv[:, 0].max() <= self.cols - 1.0
-                      and uv[:, 1].max() <= self.rows - 1.0)
-        if within:              # in the map's rectangle (see clear): on the frame already
-            return uv, first, uv.astype(np.intp), within
-        return uv, first, np.minimum(np.maximum(uv, 0.0), self._top).astype(np.intp), within
+        return uv, first, np.minimum(np.maximum(uv, 0.0), self._top).astype(np.intp), False
 
     def _flat(self, cell: IntArray) -> IntArray:
         """Return the flat indices of framed cells (column, row)."""
@@ -390,30 +395,44 @@ class MapSegments:
 
     def _fine(self, starts: ComplexArray, ends: ComplexArray, a: ComplexArray, d: ComplexArray,
               margin: float) -> BoolArray:
-        """Run the test of :meth:`clear` on samples a cell apart, then near weak ones."""
+        """
+        Run the test of :meth:`clear` on samples a cell apart, then near weak ones.
+
+        A segment's own constant subtracted from its samples and a scaling by ``h > 0`` are
+        monotone under rounding: where only a segment's lowest sample counts, they are
+        applied to that lowest (or once to every sample and kept for both uses), the same
+        bits as applied sample by sample.
+        """
         h, r = self.h, self.disc_radius
-        counts = np.ceil(np.abs(d)).astype(np.intp) + 1          # a cell apart at most
+        length = np.abs(d)
+        counts = np.ceil(length).astype(np.intp)
+        counts += 1                                               # a cell apart at most
         uv, first, cell, within = self._samples(a, d, counts)
         flat = self._flat(cell)
         part = uv - cell
         part -= 0.5
-        lower = (self.distance[flat] - h * np.hypot(part[:, 0], part[:, 1]) - r
-                 - self.rounding)
-        upper = h * np.hypot(uv[:, 0] - self.nearest_col[flat] - 0.5,
-                             uv[:, 1] - self.nearest_row[flat] - 0.5) - r
+        lower = self.distance[flat] - h * np.hypot(part[:, 0], part[:, 1])
+        lower -= r
+        lower -= self.rounding
+        # The distance to the nearest occupied centre, in cells (times h less r: the upper).
+        near = np.hypot(uv[:, 0] - self.nearest_col[flat] - 0.5,
+                        uv[:, 1] - self.nearest_row[flat] - 0.5)
         if not within:
             # Off the map (its rectangle, framed cells 1 to C - 2) is occupied.
             off = (uv < 1.0).any(axis=1) | (uv > self._edge).any(axis=1)
-            lower[off] = upper[off] = -math.inf
-        gaps = h * np.abs(d) / np.maximum(counts - 1, 1)
-        clear = np.minimum.reduceat(lower, first) - 0.5 * gaps >= margin      # sure
-        keep = ~(clear | (np.minimum.reduceat(upper, first) < margin))      # nor blocked
+            lower[off] = near[off] = -math.inf
+        gaps = h * length / np.maximum(counts - 1, 1)
+        lower -= (0.5 * gaps).repeat(counts)                      # less half the spacing
+        clear = np.minimum.reduceat(lower, first) >= margin                   # sure
+        keep = ~(clear | (h * np.minimum.reduceat(near, first) - r < margin))   # nor blocked
         open_ = np.flatnonzero(keep)
         if len(open_) == 0:
             return clear
-        weak = np.flatnonzero((lower - 0.5 * np.repeat(gaps, counts) < margin)
-                              & np.repeat(keep, counts))
-        segment = np.repeat(np.cumsum(keep) - 1, counts)[weak]
+        weak = np.flatnonzero(lower < margin)
+        owner = first.searchsorted(weak, 'right') - 1
+        mine = keep[owner]
+        weak = weak[mine]
+        segment = (keep.cumsum() - 1)[owner[mine]]
         reach = (margin + 0.5 * h + r) / h + math.sqrt(0.5)
         clear[open_] = segments_exact(starts[open_], ends[open_], segment, cell[weak], reach,
                                       self.boundary, h, r, margin, self.to_world, self.origin,

@@ -53,6 +53,7 @@ from apf_dwa_planner.core.geometry import in_bounds
 from apf_dwa_planner.core.geometry import path_length
 from apf_dwa_planner.core.taut import taut_path
 import numpy as np
+import numpy.typing as npt
 from numpy.typing import ArrayLike
 
 Obstacles = Union[Field, ArrayLike]
@@ -220,6 +221,26 @@ def shortcut_indices(path: FloatArray, obstacles: Obstacles, safety_margin: floa
     return indices
 
 
+def _fans(discs: Shortcuts, anchors: ComplexArray, targets: ComplexArray,
+          deadline: Optional[float]) -> npt.NDArray[np.bool_]:
+    """
+    Which shortcuts ``anchors[i] -> targets[k]`` pass the test, shape (A, K).
+
+    A tester with a ``fans`` method (a map's,
+    :meth:`~apf_dwa_planner.core.gridfield.GridShortcuts.fans`) answers them all in one
+    call, with the answers of its fans one anchor at a time; the others fan by anchor.
+    """
+    fans = getattr(discs, 'fans', None)
+    if fans is not None:
+        _check(deadline)
+        return fans(anchors, targets)
+    rows = []
+    for anchor in anchors:
+        _check(deadline)
+        rows.append(discs.fan(anchor, targets))
+    return np.array(rows, dtype=bool).reshape(len(anchors), len(targets))
+
+
 def drop_pockets(points: ComplexArray, spans: Sequence[Tuple[int, int]], discs: Shortcuts,
                  deadline: Optional[float] = None) -> List[int]:
     """
@@ -231,8 +252,8 @@ def drop_pockets(points: ComplexArray, spans: Sequence[Tuple[int, int]], discs: 
     rectangle test and saves the most length replaces the stretch between them: the raw
     path's visit to the pocket where APF got stuck. The points before the minimum are tried
     at doubling distances back from it (``s - 1, s - 2, s - 4, ...`` and the first point
-    after the previous escape), each against every point of the escape at once; escapes
-    are cut from the last to the first.
+    after the previous escape), all against every point of the escape at once (in one
+    test on a map, :func:`_fans`); escapes are cut from the last to the first.
 
     Parameters
     ----------
@@ -261,21 +282,20 @@ def drop_pockets(points: ComplexArray, spans: Sequence[Tuple[int, int]], discs: 
         s, t = min(max(s, 0), n - 1), min(max(t, 0), n - 1)
         if t <= s + 1 or s <= begin:
             continue
-        targets = points[s + 1:t + 1]
-        best, cut = 0.0, None
         backs, back = [], 1
         while back < s - begin:
             backs.append(back)
             back *= 2
-        for i in [s - b for b in backs] + [begin]:
-            _check(deadline)
-            clear = discs.fan(points[i], targets)
-            if clear.any():
-                saving = np.where(clear, arc[s + 1:t + 1] - arc[i] - np.abs(targets - points[i]),
-                                  -np.inf)
-                j = int(np.argmax(saving))
-                if saving[j] > best:
-                    best, cut = float(saving[j]), (i, s + 1 + j)
+        anchors = np.array([s - b for b in backs] + [begin])
+        targets = points[s + 1:t + 1]
+        clear = _fans(discs, points[anchors], targets, deadline)
+        saving = np.where(clear, arc[s + 1:t + 1] - arc[anchors, None]
+                          - np.abs(targets - points[anchors, None]), -np.inf)
+        # The largest saving, the first anchor and then the first target among equals: the
+        # choice of trying the anchors in turn and keeping a strictly larger saving.
+        best = int(np.argmax(saving))
+        row, j = divmod(best, len(targets))
+        cut = (int(anchors[row]), s + 1 + j) if saving[row, j] > 0.0 else None
         if cut is not None:
             keep[cut[0] + 1:cut[1]] = False
     return np.flatnonzero(keep).tolist()

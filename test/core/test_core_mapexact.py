@@ -1,4 +1,4 @@
-"""The exact rectangle test of segments on maps: its shortcuts give the same answers."""
+"""The exact rectangle test of segments on maps: its shortcuts and batches keep the answers."""
 
 from apf_dwa_planner.core import mapexact
 from apf_dwa_planner.core import PlannerConfig
@@ -6,6 +6,7 @@ from apf_dwa_planner.core.geometry import segments_clear
 from apf_dwa_planner.core.grid import OccupancyMap
 from apf_dwa_planner.core.grid import PreparedMap
 from apf_dwa_planner.core.gridfield import GridField
+from apf_dwa_planner.core.shortening import drop_pockets
 import numpy as np
 import pytest
 
@@ -81,3 +82,59 @@ def test_a_prepared_map_finds_its_boundary_cells_once_in_its_own_frame():
     rows, cols = np.divmod(cells, prepared.boundary.shape[1])
     for r, c, z in zip(rows.tolist(), cols.tolist(), centres.tolist()):
         assert abs(z - grid.to_world(complex((c - 0.5) * 0.05, (r - 0.5) * 0.05))) < 1e-12
+
+
+def field_of(seed, circles=np.zeros((0, 3))):
+    """Return the map's field with ``circles`` and points of the map (some off it)."""
+    grid = office(seed)
+    field = GridField(PreparedMap(grid), 2.5, 1.0, circles, safety_reach=1.0)
+    rng = np.random.default_rng(seed)
+    points = np.array([grid.to_world(complex(x, y)) for x, y in
+                       rng.uniform([-0.2, -0.2], [6.2, 5.2], size=(60, 2))])
+    return field, points
+
+
+class FanOnly:
+    """A tester that answers one anchor's fan at a time (no ``fans``)."""
+
+    def __init__(self, tester):
+        self.tester = tester
+        self.margin = tester.margin
+
+    def fan(self, anchor, targets):
+        return self.tester.fan(anchor, targets)
+
+
+@pytest.mark.parametrize('seed', range(3))
+@pytest.mark.parametrize('circles', [np.zeros((0, 3)),
+                                     np.array([[2.0, 1.5, 0.3], [3.5, 2.5, 0.2]])])
+def test_the_fans_of_many_anchors_are_the_fans_one_by_one(seed, circles):
+    field, points = field_of(seed, circles)
+    tester = field.shortcut_tester(MARGIN)
+    anchors, targets = points[:12], points[12:]
+    together = tester.fans(anchors, targets)
+    assert together.shape == (12, 48)
+    alone = np.array([tester.fan(a, targets) for a in anchors])
+    assert together.tolist() == alone.tolist()
+    assert 0 < together.sum() < together.size
+    # and each segment by itself, one call each (no coarse pass)
+    single = [[bool(tester.fan(a, targets[k:k + 1])[0]) for k in range(len(targets))]
+              for a in anchors[:3]]
+    assert single == together[:3].tolist()
+    assert tester.fans(anchors[:0], targets).shape == (0, 48)
+    assert tester.fans(anchors, targets[:0]).shape == (12, 0)
+
+
+@pytest.mark.parametrize('seed', range(4))
+def test_the_pockets_cut_in_one_test_are_those_cut_anchor_by_anchor(seed):
+    field, points = field_of(seed)
+    tester = field.shortcut_tester(MARGIN)
+    rng = np.random.default_rng(seed)
+    # A wandering path through the points, several escapes along it.
+    path = np.concatenate([np.linspace(p, q, 5, endpoint=False)
+                           for p, q in zip(points[:-1], points[1:])] + [points[-1:]])
+    cuts = sorted(rng.choice(np.arange(3, len(path) - 3), size=8, replace=False).tolist())
+    spans = [(cuts[k], cuts[k + 1]) for k in range(0, 8, 2)]
+    ours = drop_pockets(path, spans, tester)
+    assert ours == drop_pockets(path, spans, FanOnly(tester))
+    assert ours[0] == 0 and ours[-1] == len(path) - 1 and len(ours) < len(path)
