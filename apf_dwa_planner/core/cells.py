@@ -13,8 +13,9 @@ cells (8-connected, or octagonal), :func:`connected` asks whether two cells are 
 
 from __future__ import annotations
 
+from bisect import bisect_left
 import math
-from typing import Callable, cast, List, Optional, Tuple
+from typing import Callable, cast, Dict, List, Optional, Tuple
 
 from apf_dwa_planner.core.field import Box
 from apf_dwa_planner.core.field import Field
@@ -39,6 +40,9 @@ _NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1,
 
 FIRM = 1e-5
 """Clearance in m beyond the margin that every point of a *firm* cell keeps."""
+
+SIGHT_MEMO = 50_000
+"""Answers of :meth:`Grid.sight` a grid keeps (all are forgotten when it holds more)."""
 
 
 def coarsened(box: Box, cell: float) -> float:
@@ -83,14 +87,19 @@ class Grid:
         self.rows = int(math.ceil(height / cell)) + 1
         self.xs = np.linspace(xmin, xmax, self.cols)
         self.ys = np.linspace(ymin, ymax, self.rows)
+        self._xl: List[float] = self.xs.tolist()  # the same centres as Python floats
+        self._yl: List[float] = self.ys.tolist()
         self.cell = max(width / max(self.cols - 1, 1), height / max(self.rows - 1, 1), 1e-12)
         reach = self.cell * math.sqrt(0.5)
         self.optimistic: BoolArray = np.zeros((self.rows, self.cols), dtype=bool)
         self.conservative: BoolArray = np.zeros((self.rows, self.cols), dtype=bool)
         self.firm: BoolArray = np.zeros((self.rows, self.cols), dtype=bool)
         self._flags: Optional[bytes] = None
-        self._dx = (xmax - xmin) / (self.cols - 1) if self.cols > 1 else 1.0
-        self._dy = (ymax - ymin) / (self.rows - 1) if self.rows > 1 else 1.0
+        self._sights: Dict[Tuple[complex, complex], int] = {}
+        # The lattice as Python floats (the same values; numpy scalars are slower to add).
+        self._x0, self._y0 = self._xl[0], self._yl[0]
+        self._dx = float((xmax - xmin) / (self.cols - 1)) if self.cols > 1 else 1.0
+        self._dy = float((ymax - ymin) / (self.rows - 1)) if self.rows > 1 else 1.0
         band = max(1, BAND_CELLS // self.cols)
         for r0 in range(0, self.rows, band):
             if deadline is not None:
@@ -101,20 +110,12 @@ class Grid:
             self.firm[r0:r0 + band] = lower >= margin + reach + FIRM
 
     def index(self, p: complex) -> Tuple[int, int]:
-        """Row and column of the centre closest to ``p``."""
-        col = int(np.clip(np.searchsorted(self.xs, p.real), 1, self.cols - 1)) \
-            if self.cols > 1 else 0
-        row = int(np.clip(np.searchsorted(self.ys, p.imag), 1, self.rows - 1)) \
-            if self.rows > 1 else 0
-        if self.cols > 1 and abs(self.xs[col - 1] - p.real) <= abs(self.xs[col] - p.real):
-            col -= 1
-        if self.rows > 1 and abs(self.ys[row - 1] - p.imag) <= abs(self.ys[row] - p.imag):
-            row -= 1
-        return row, col
+        """Row and column of the centre closest to ``p`` (the lower of two as close)."""
+        return _closest(self._yl, p.imag), _closest(self._xl, p.real)
 
     def centre(self, row: int, col: int) -> complex:
         """Return the centre of a cell as ``x + 1j * y``."""
-        return complex(self.xs[col], self.ys[row])
+        return complex(self._xl[col], self._yl[row])
 
     def indices(self, points: npt.NDArray[np.complex128]
                 ) -> Tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]:
@@ -135,7 +136,10 @@ class Grid:
         one lies within ``cell / sqrt(2)`` of its centre); the segment's cells are visited
         in order, crossing one line of the lattice at a time (a crossing through a corner of
         four cells goes straight to the diagonal one: the other two share only that point
-        with the segment). A point outside the grid lies in no cell.
+        with the segment). A point outside the grid lies in no cell. The answers are
+        remembered by the grid (up to :data:`SIGHT_MEMO` of them): they depend on its flags
+        alone, which do not change once it is built, and the route's pull and fans ask some
+        segments again, as do later plans on a prepared map.
 
         Parameters
         ----------
@@ -152,22 +156,40 @@ class Grid:
             when the cells cannot tell.
 
         """
-        if self._flags is None:
-            # 2: firm, 1: optimistic only, 0: neither (a firm cell is optimistic).
-            self._flags = (self.firm.astype(np.uint8) + self.optimistic).tobytes()
-        flags, cols, rows = self._flags, self.cols, self.rows
-        u0, v0 = (a.real - self.xs[0]) / self._dx, (a.imag - self.ys[0]) / self._dy
-        u1, v1 = (b.real - self.xs[0]) / self._dx, (b.imag - self.ys[0]) / self._dy
+        key = (a, b)
+        known = self._sights.get(key)
+        if known is None:
+            if len(self._sights) >= SIGHT_MEMO:
+                self._sights.clear()
+            known = self._sights[key] = self._walk(a, b)
+        return known
+
+    def _walk(self, a: complex, b: complex) -> int:
+        """Return :meth:`sight` by visiting the cells of ``a -> b`` (see there)."""
+        flags = self._flags
+        if flags is None:
+            # 2: firm, 1: optimistic only, 0: neither (a firm cell is optimistic), in rows of
+            # cols + 2 with a frame of 0 round the grid: a walk that leaves the grid moves
+            # one row or column at a time, so it meets the frame first and stops there.
+            framed = np.zeros((self.rows + 2, self.cols + 2), dtype=np.uint8)
+            framed[1:-1, 1:-1] = self.firm.astype(np.uint8) + self.optimistic
+            flags = self._flags = framed.tobytes()
+        cols, rows, width = self.cols, self.rows, self.cols + 2
+        x0, y0, dx, dy = self._x0, self._y0, self._dx, self._dy
+        u0, v0 = (a.real - x0) / dx, (a.imag - y0) / dy
+        u1, v1 = (b.real - x0) / dx, (b.imag - y0) / dy
         col, row = math.floor(u0 + 0.5), math.floor(v0 + 0.5)
         last_col, last_row = math.floor(u1 + 0.5), math.floor(v1 + 0.5)
         if not (0 <= col < cols and 0 <= row < rows and 0 <= last_col < cols
                 and 0 <= last_row < rows):
             return -1
-        worst = min(flags[row * cols + col], flags[last_row * cols + last_col])
+        at = (row + 1) * width + col + 1           # the cell's index in the framed rows
+        worst = min(flags[at], flags[(last_row + 1) * width + last_col + 1])
         if worst == 0:
             return -1
         du, dv = u1 - u0, v1 - v0
         step_c, step_r = (1 if du > 0 else -1), (1 if dv > 0 else -1)
+        jump_r = width * step_r                    # a row's step in the framed rows
         # Parameter along the segment of the next line between columns (rows), and between
         # consecutive ones.
         next_c = (col + 0.5 * step_c - u0) / du if du else math.inf
@@ -177,25 +199,34 @@ class Grid:
         remaining = abs(last_col - col) + abs(last_row - row)
         while remaining > 0:
             if next_c < next_r:
-                col += step_c
+                at += step_c
                 next_c += gap_c
                 remaining -= 1
             elif next_r < next_c:
-                row += step_r
+                at += jump_r
                 next_r += gap_r
                 remaining -= 1
             else:
-                col, row = col + step_c, row + step_r
-                next_c, next_r = next_c + gap_c, next_r + gap_r
+                at += step_c + jump_r
+                next_c += gap_c
+                next_r += gap_r
                 remaining -= 2
-            if not (0 <= col < cols and 0 <= row < rows):
-                return -1
-            flag = flags[row * cols + col]
+            flag = flags[at]                       # 0 on the frame: off the grid
             if flag < worst:
                 if flag == 0:
                     return -1
                 worst = flag
         return 1 if worst == 2 else 0
+
+
+def _closest(axis: List[float], value: float) -> int:
+    """Index of the entry of an increasing ``axis`` closest to ``value`` (the lower of two)."""
+    last = len(axis) - 1
+    if last == 0:
+        return 0
+    # The first entry not below the value, as numpy's searchsorted finds it (NaN after all).
+    k = min(max(bisect_left(axis, value) if value == value else last, 1), last)
+    return k - 1 if abs(axis[k - 1] - value) <= abs(axis[k] - value) else k
 
 
 def memo_grid(field: Field, box: Box, cell: float, margin: float,

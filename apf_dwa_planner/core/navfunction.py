@@ -184,10 +184,11 @@ class SightShortcuts:
     def fan(self, anchor: complex, targets: ComplexArray) -> BoolArray:
         """Which shortcuts ``anchor -> targets[k]`` pass the rectangle test."""
         self.deadline()
-        sight = np.array([self.grid.sight(anchor, t) for t in targets.tolist()], dtype=np.int8)
-        clear = sight == 1
-        doubt = np.flatnonzero(sight == 0)
-        if len(doubt):
+        sight = self.grid.sight
+        seen = [sight(anchor, t) for t in targets.tolist()]
+        clear = np.array([s == 1 for s in seen], dtype=bool)
+        if 0 in seen:
+            doubt = [k for k, s in enumerate(seen) if s == 0]
             clear[doubt] = self.exact.fan(anchor, targets[doubt])
         return clear
 
