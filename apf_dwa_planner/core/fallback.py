@@ -27,11 +27,8 @@ from __future__ import annotations
 
 from typing import List, Optional, Tuple, TYPE_CHECKING
 
-from apf_dwa_planner.core.cells import cell_path
-from apf_dwa_planner.core.cells import connected
 from apf_dwa_planner.core.cells import Grid
 from apf_dwa_planner.core.cells import memo_grid
-from apf_dwa_planner.core.cells import wavefront
 from apf_dwa_planner.core.field import Box
 from apf_dwa_planner.core.field import Field
 from apf_dwa_planner.core.geometry import in_bounds
@@ -40,6 +37,9 @@ from apf_dwa_planner.core.ledger import Failure
 from apf_dwa_planner.core.ledger import xy
 from apf_dwa_planner.core.result import PlanStatus
 from apf_dwa_planner.core.shortening import shortcut_indices
+from apf_dwa_planner.core.waves import cell_path
+from apf_dwa_planner.core.waves import connected
+from apf_dwa_planner.core.waves import wavefront
 import numpy as np
 
 if TYPE_CHECKING:  # the walker imports nothing of this module; only its type is named

@@ -15,14 +15,14 @@ from __future__ import annotations
 import math
 from typing import Callable, List, Tuple
 
-from apf_dwa_planner.core.cells import cell_path
-from apf_dwa_planner.core.cells import Flood
 from apf_dwa_planner.core.cells import Grid
 from apf_dwa_planner.core.field import Box
 from apf_dwa_planner.core.field import Shortcuts
 from apf_dwa_planner.core.geometry import BoolArray
 from apf_dwa_planner.core.geometry import ComplexArray
 from apf_dwa_planner.core.geometry import FloatArray
+from apf_dwa_planner.core.waves import cell_path
+from apf_dwa_planner.core.waves import Flood
 import numpy as np
 
 DETOUR = 0.5

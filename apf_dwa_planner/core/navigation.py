@@ -23,7 +23,7 @@ straight-line distance:
   the route is found again. Where the window does not join the robot to the goal, a
   window for paths twice as long is tried, then the whole map, unless the robot's or the
   goal's part of the optimistic cells lies within the window
-  (:func:`~apf_dwa_planner.core.cells.sealed`): then the window decides, as the whole map
+  (:func:`~apf_dwa_planner.core.waves.sealed`): then the window decides, as the whole map
   would.
 * *Cut back from dead ends.* Where an APF run reached its local minimum after going more
   than :data:`DETOUR` m up the navigation function from its best point (into a dead end, a
@@ -71,10 +71,8 @@ from apf_dwa_planner.core.apf import Run
 from apf_dwa_planner.core.apf import Stop
 from apf_dwa_planner.core.boundary import BoundaryEscape
 from apf_dwa_planner.core.cells import coarsened
-from apf_dwa_planner.core.cells import connected
 from apf_dwa_planner.core.cells import Grid
 from apf_dwa_planner.core.cells import memo_grid
-from apf_dwa_planner.core.cells import sealed
 from apf_dwa_planner.core.fallback import entry_cells
 from apf_dwa_planner.core.fallback import grid_box
 from apf_dwa_planner.core.field import Box
@@ -94,6 +92,8 @@ from apf_dwa_planner.core.result import PlanStatus
 from apf_dwa_planner.core.result import Route
 from apf_dwa_planner.core.shortening import shortcut_indices
 from apf_dwa_planner.core.strategy import EscapeRecord
+from apf_dwa_planner.core.waves import connected
+from apf_dwa_planner.core.waves import sealed
 import numpy as np
 
 HEADWAY = 0.7

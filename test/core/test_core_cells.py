@@ -2,8 +2,8 @@
 
 from typing import Dict, List, Optional, Set, Tuple
 
-from apf_dwa_planner.core.cells import cell_path
-from apf_dwa_planner.core.cells import Flood
+from apf_dwa_planner.core.waves import cell_path
+from apf_dwa_planner.core.waves import Flood
 from hypothesis import given
 from hypothesis import HealthCheck
 from hypothesis import settings

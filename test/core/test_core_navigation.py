@@ -12,11 +12,11 @@ import math
 from apf_dwa_planner.core import plan
 from apf_dwa_planner.core import PlannerConfig
 from apf_dwa_planner.core import PlanStatus
-from apf_dwa_planner.core.cells import Flood
-from apf_dwa_planner.core.cells import wavefront
 from apf_dwa_planner.core.grid import OccupancyMap
 from apf_dwa_planner.core.grid import PreparedMap
 import apf_dwa_planner.core.navigation as navigation
+from apf_dwa_planner.core.waves import Flood
+from apf_dwa_planner.core.waves import wavefront
 from apf_dwa_planner.tools import maps
 from apf_dwa_planner.tools.grid_reference import shortest_on_map
 from apf_dwa_planner.tools.grid_reference import square_clearance
