@@ -10,11 +10,12 @@ tests) is described in :mod:`~apf_dwa_planner.core.grid`.
 
 from __future__ import annotations
 
+from itertools import repeat
 import math
 from typing import Any, List, Optional, Tuple
 
 from apf_dwa_planner.core.field import Arc
-from apf_dwa_planner.core.forces import repulsive_magnitude
+from apf_dwa_planner.core.forces import MIN_RHO
 from apf_dwa_planner.core.forces import repulsive_potential_term
 from apf_dwa_planner.core.geometry import BoolArray
 from apf_dwa_planner.core.geometry import ComplexArray
@@ -88,12 +89,14 @@ class GridField:
         self._origin, self._to_map, self._to_world = grid.frame()
         # Flat views of the per-cell arrays for the walk's single-point questions: an item
         # of a memoryview is a Python number at a third of the cost of indexing the array.
-        self._cols = prepared.occupied.shape[1]
+        self._rows, self._cols = prepared.occupied.shape
+        self._boundary_cells = prepared.boundary_cells
         self._flat_distance = _flat_view(prepared.distance)
         self._flat_nearest_row = _flat_view(prepared.nearest_row)
         self._flat_nearest_col = _flat_view(prepared.nearest_col)
         self.anchor = complex(math.inf, math.inf)
-        self.near: List[Tuple[complex, float]] = []
+        self._near: Optional[List[Tuple[complex, float]]] = []
+        self._near_circles: List[Tuple[complex, float]] = []
         self._segments = MapSegments(prepared.distance, prepared.nearest_row,
                                      prepared.nearest_col, prepared.boundary, self.h,
                                      self.disc_radius, prepared.rounding, self._origin,
@@ -118,17 +121,45 @@ class GridField:
     def _cells(self, points: ComplexArray
                ) -> Tuple[npt.NDArray[np.intp], npt.NDArray[np.intp], ComplexArray]:
         """:meth:`_cell` for many points."""
-        m = (points - self._origin) * self._to_map
-        rows, cols = self._occupied.shape
-        col = np.clip(np.floor(m.real / self.h).astype(np.intp) + 1, 0, cols - 1)
-        row = np.clip(np.floor(m.imag / self.h).astype(np.intp) + 1, 0, rows - 1)
+        row, col = self._map_cells((points - self._origin) * self._to_map)
+        return row, col, self._centres_of(row, col)
+
+    def _map_cells(self, m: ComplexArray) -> Tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]:
+        """Return the framed cells (rows, cols) of map-frame points ``m``, clamped."""
+        row = np.floor(m.imag / self.h).astype(np.intp) + 1
+        col = np.floor(m.real / self.h).astype(np.intp) + 1
+        # np.clip's values, without its Python wrapper.
+        return (np.minimum(np.maximum(row, 0, out=row), self._rows - 1, out=row),
+                np.minimum(np.maximum(col, 0, out=col), self._cols - 1, out=col))
+
+    def _centres_of(self, row: npt.NDArray[np.intp], col: npt.NDArray[np.intp]
+                    ) -> ComplexArray:
+        """World-frame centres in m of framed cells."""
         centres = ((col - 0.5) * self.h + 1j * (row - 0.5) * self.h) * self._to_world
-        return row, col, centres + self._origin
+        return centres + self._origin
 
     def occupied_at(self, point: FloatArray) -> bool:
         """Whether the point (x, y) in m lies in an occupied cell, or off the map."""
         row, col, _ = self._cell(complex(point[0], point[1]))
         return bool(self._occupied[row, col])
+
+    def _centres_near(self, p: complex, radius: float) -> ComplexArray:
+        """Return the centres (world frame, m, row-major) of :meth:`discs_near`."""
+        row, col, _ = self._cell(p)
+        span = int(math.ceil((radius + self.disc_radius) / self.h)) + 1
+        rows, cols = self._rows, self._cols
+        # The prepared map's boundary cells (increasing flat index, centres by the same
+        # arithmetic as a block's) from the first to the last cell of the square of ``span``
+        # cells round (row, col): the square's rows at full width. A disc outside the square
+        # lies more than radius + 1.5 h away (p is within h / 2 of its cell's centre; a
+        # clamped cell only lies farther), so the distance test keeps exactly the square's
+        # discs, in its row-major order.
+        cells, centres = self._boundary_cells
+        first = max(row - span, 0) * cols + max(col - span, 0)
+        last = min(row + span, rows - 1) * cols + min(col + span, cols - 1)
+        lo, hi = cells.searchsorted((first, last + 1)).tolist()
+        near = centres[lo:hi]
+        return near[np.abs(near - p) - self.disc_radius <= radius]
 
     def discs_near(self, p: complex, radius: float) -> List[Tuple[complex, float]]:
         """
@@ -144,33 +175,38 @@ class GridField:
         Returns
         -------
         list of (complex, float)
-            Centres (world frame) and the disc radius, in m.
+            Centres (world frame) and the disc radius, in m, row by row of the map.
 
         """
-        row, col, _ = self._cell(p)
-        span = int(math.ceil((radius + self.disc_radius) / self.h)) + 1
-        r0, c0 = max(row - span, 0), max(col - span, 0)
-        block = self._boundary[r0:row + span + 1, c0:col + span + 1]
-        # np.nonzero's order (row-major), from the flat indices: np.nonzero of a 2-D slice
-        # costs several times flatnonzero of its copy.
-        flat = np.flatnonzero(block)
-        if len(flat) == 0:
-            return []
-        rr, cc = np.divmod(flat, block.shape[1])
-        m = ((cc + c0 - 0.5) * self.h) + 1j * ((rr + r0 - 0.5) * self.h)
-        centres = m * self._to_world + self._origin
-        close = np.abs(centres - p) - self.disc_radius <= radius
-        return [(c, self.disc_radius) for c in centres[close].tolist()]
+        centres = self._centres_near(p, radius).tolist()
+        return list(zip(centres, repeat(self.disc_radius, len(centres))))
 
     # --- the walk's single-point questions -------------------------------------------------
 
     def update(self, q: complex, radius: float = 0.0) -> None:
-        """Make the lists exact for queries within ``radius`` of ``q``."""
+        """
+        Make the lists exact for queries within ``radius`` of ``q``.
+
+        A move of the anchor only forgets the map's list: :attr:`near` lists the discs round
+        the new anchor when it is first read. Most lists never are (the walk reads them only
+        for a step within a step of the margin), so building each one at once would cost a
+        list per move for nothing; the lists that are read hold the same discs in the same
+        order either way.
+        """
         self.circles.update(q, radius)
         if abs(q - self.anchor) + radius <= self.skin:
             return
         self.anchor = q
-        self.near = self.discs_near(q, self.safety_reach + self.skin) + self.circles.near
+        self._near = None
+        self._near_circles = self.circles.near      # the circles' list of this anchor
+
+    @property
+    def near(self) -> List[Tuple[complex, float]]:
+        """Return the map's discs near the anchor (``safety_reach + skin``), then the circles'."""
+        if self._near is None:
+            self._near = (self.discs_near(self.anchor, self.safety_reach + self.skin)
+                          + self._near_circles)
+        return self._near
 
     def _map_clearance(self, p: complex) -> Tuple[float, float, complex]:
         """
@@ -202,12 +238,15 @@ class GridField:
 
     def _exact_map_clearance(self, p: complex, upper: float) -> float:
         """Return the distance from ``p`` to the map discs (m), known to be at most ``upper``."""
-        best = upper
-        for centre, radius in self.discs_near(p, max(upper, 0.0) + self.h):
-            gap = abs(p - centre) - radius
-            if gap < best:
-                best = gap
-        return best
+        centres = self._centres_near(p, max(upper, 0.0) + self.h)
+        if len(centres) == 0:
+            return upper
+        # The least of |p - c| - r over the discs, as a loop over them would find it: |c - p|
+        # is |p - c| (a difference negated exactly, the same hypot), and rounding is monotone,
+        # so the least gap is the least distance less r. Python's abs, not np.abs: numpy's
+        # complex abs differs from hypot in the last bit for about a third of the values.
+        gap = min(map(abs, (centres - p).tolist())) - self.disc_radius
+        return gap if gap < upper else upper
 
     def clearance(self, p: complex) -> float:
         """
@@ -244,9 +283,34 @@ class GridField:
         The clearance is exact where it is below ``step_reach``, else a lower bound (at
         least ``step_reach``).
         """
-        lower, upper, towards = self._map_clearance(p)
-        rho = upper + self._rho_shift
-        force = -repulsive_magnitude(rho, k_rep, inv_rho_0) * towards if towards else 0j
+        # _map_clearance and repulsive_magnitude written out (the walk asks this at every
+        # step and twice at some): the same arithmetic in the same order. math.floor gives an
+        # int already, and the chained comparisons clamp as min(max(...)) does.
+        origin, to_world = self._origin, self._to_world
+        h, rows, cols = self.h, self._rows, self._cols
+        m = (p - origin) * self._to_map
+        col = math.floor(m.real / h) + 1
+        if not 0 <= col < cols:
+            col = 0 if col < 0 else cols - 1
+        row = math.floor(m.imag / h) + 1
+        if not 0 <= row < rows:
+            row = 0 if row < 0 else rows - 1
+        centre = complex((col - 0.5) * h, (row - 0.5) * h) * to_world + origin
+        flat = row * cols + col
+        disc_radius = self.disc_radius
+        lower = self._flat_distance[flat] - abs(p - centre) - disc_radius - self._rounding
+        offset = (complex((self._flat_nearest_col[flat] - 0.5) * h,
+                          (self._flat_nearest_row[flat] - 0.5) * h) * to_world + origin) - p
+        dist = abs(offset)
+        upper = dist - disc_radius
+        if dist > 0.0:
+            rho = upper + self._rho_shift
+            if rho < MIN_RHO:
+                rho = MIN_RHO
+            excess = 1.0 / rho - inv_rho_0
+            force = -(0.0 if excess <= 0.0 else k_rep * excess / (rho * rho)) * (offset / dist)
+        else:
+            force = 0j
         value = lower if lower >= self.step_reach else self._exact_map_clearance(p, upper)
         if not self.circles.near:           # the circles' pass would give (reach, 0j)
             return min(value, self.reach), force + 0j
@@ -292,7 +356,7 @@ class GridField:
 
     def clearances(self, points: ComplexArray) -> FloatArray:
         """Estimates of the clearance of many points (the score's dist term), in m."""
-        row, col, _ = self._cells(points)
+        row, col = self._map_cells((points - self._origin) * self._to_map)
         nearest = (((self._nearest_col[row, col] - 0.5) * self.h
                     + 1j * (self._nearest_row[row, col] - 0.5) * self.h) * self._to_world
                    + self._origin)
@@ -314,22 +378,35 @@ class GridField:
         A point outside the map is in occupied space: both bounds are then minus its
         distance from the map (and at most minus the disc radius).
         """
-        row, col, centres = self._cells(points)
+        lower, upper, _, _ = self._bounds(points)
+        return lower, upper
+
+    def _bounds(self, points: ComplexArray
+                ) -> Tuple[FloatArray, FloatArray, npt.NDArray[np.intp], npt.NDArray[np.intp]]:
+        """:meth:`clearance_bounds` (a new lower array), and the framed cells of the points."""
+        m = (points - self._origin) * self._to_map
+        row, col = self._map_cells(m)
+        centres = self._centres_of(row, col)
         lower = (self._distance[row, col] - np.abs(points - centres) - self.disc_radius
-                 - self._rounding)
+                 - self._rounding).astype(np.float64, copy=False)    # a new array either way
         nearest = (((self._nearest_col[row, col] - 0.5) * self.h
                     + 1j * (self._nearest_row[row, col] - 0.5) * self.h) * self._to_world
                    + self._origin)
         upper = np.abs(points - nearest) - self.disc_radius
-        m = (points - self._origin) * self._to_map
-        outside = self._outside(m.real, m.imag)
+        mx, my = m.real, m.imag
+        rows, cols = self.grid.shape
+        if len(m) and (mx.min() >= 0.0 and mx.max() <= cols * self.h
+                       and my.min() >= 0.0 and my.max() <= rows * self.h):
+            # Every point on the map: _outside would be 0 everywhere (and a NaN fails the
+            # test above, to take the general way).
+            return lower, upper, row, col
+        outside = self._outside(mx, my)
         out = outside > 0.0
         if out.any():
             value = -outside[out] - self.disc_radius
-            lower = lower.astype(np.float64)
             lower[out] = np.minimum(lower[out], value)
             upper[out] = np.minimum(upper[out], value)
-        return lower.astype(np.float64), upper
+        return lower, upper, row, col
 
     def memo(self) -> Optional[Memo]:
         """Return the prepared map's store, or ``None`` when circles are planned besides it."""
@@ -397,16 +474,16 @@ class GridField:
         """
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         z = pts[:, 0] + 1j * pts[:, 1]
-        lower, upper = self.clearance_bounds(z)
-        out = lower.copy()
-        need = np.flatnonzero(lower < (self.safety_reach if exact_below is None
-                                       else min(exact_below, self.safety_reach)))
+        out, upper, rows, cols = self._bounds(z)
+        need = np.flatnonzero(out < (self.safety_reach if exact_below is None
+                                     else min(exact_below, self.safety_reach)))
         if len(need):
             # Exact where the bound does not settle it.
-            rows, cols, _ = self._cells(z[need])
-            out[need] = exact_clearance(z[need], rows, cols, upper[need], self._boundary,
-                                        self.h, self.disc_radius, self._to_world,
-                                        self._origin)
+            out[need] = exact_clearance(z[need], rows[need], cols[need], upper[need],
+                                        self._boundary, self.h, self.disc_radius,
+                                        self._to_world, self._origin)
+        if len(self.obstacles) == 0:        # no circles: their clearance is inf everywhere
+            return out
         return np.minimum(out, self.circles.global_clearance(pts))
 
     def segments_clear(self, start: FloatArray, end: FloatArray, margin: float) -> BoolArray:
