@@ -25,7 +25,7 @@ import numpy as np
 import numpy.typing as npt
 
 if TYPE_CHECKING:  # grid.py does not import this module; only the type is named
-    from apf_dwa_planner.core.grid import Memo
+    from apf_dwa_planner.core.memo import Memo
 
 Arc = Tuple[float, float]
 """An open arc of blocked directions: (centre angle, half-width), in rad."""

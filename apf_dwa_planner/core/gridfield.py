@@ -15,18 +15,18 @@ import math
 from typing import Any, List, Optional, Tuple
 
 from apf_dwa_planner.core.field import Arc
-from apf_dwa_planner.core.forces import MIN_RHO
+from apf_dwa_planner.core.forces import repulsive_magnitude
 from apf_dwa_planner.core.forces import repulsive_potential_term
 from apf_dwa_planner.core.geometry import BoolArray
 from apf_dwa_planner.core.geometry import ComplexArray
 from apf_dwa_planner.core.geometry import FloatArray
-from apf_dwa_planner.core.grid import Memo
 from apf_dwa_planner.core.grid import PreparedMap
 from apf_dwa_planner.core.mapexact import exact_clearance
 from apf_dwa_planner.core.mapexact import MapSegments
+from apf_dwa_planner.core.mapshortcuts import GridShortcuts
+from apf_dwa_planner.core.memo import Memo
 from apf_dwa_planner.core.obstacles import disc_arcs_pair
 from apf_dwa_planner.core.obstacles import DiscField
-from apf_dwa_planner.core.shortcuts import DiscShortcuts
 import numpy as np
 import numpy.typing as npt
 
@@ -90,7 +90,8 @@ class GridField:
         # Flat views of the per-cell arrays for the walk's single-point questions: an item
         # of a memoryview is a Python number at a third of the cost of indexing the array.
         self._rows, self._cols = prepared.occupied.shape
-        self._boundary_cells = prepared.boundary_cells
+        self.boundary_cells = prepared.boundary_cells
+        """The prepared map's boundary cells and their centres (:class:`PreparedMap`)."""
         self._flat_distance = _flat_view(prepared.distance)
         self._flat_nearest_row = _flat_view(prepared.nearest_row)
         self._flat_nearest_col = _flat_view(prepared.nearest_col)
@@ -154,7 +155,7 @@ class GridField:
         # lies more than radius + 1.5 h away (p is within h / 2 of its cell's centre; a
         # clamped cell only lies farther), so the distance test keeps exactly the square's
         # discs, in its row-major order.
-        cells, centres = self._boundary_cells
+        cells, centres = self.boundary_cells
         first = max(row - span, 0) * cols + max(col - span, 0)
         last = min(row + span, rows - 1) * cols + min(col + span, cols - 1)
         lo, hi = cells.searchsorted((first, last + 1)).tolist()
@@ -220,19 +221,23 @@ class GridField:
             Unit vector from ``p`` towards the nearest occupied cell's centre (0 on it).
 
         """
-        # _cell and _centre written out (the walk asks this at every step), same arithmetic.
-        m = (p - self._origin) * self._to_map
-        h = self.h
-        rows, cols = self._occupied.shape
-        col = min(max(int(math.floor(m.real / h)) + 1, 0), cols - 1)
-        row = min(max(int(math.floor(m.imag / h)) + 1, 0), rows - 1)
-        centre = complex((col - 0.5) * h, (row - 0.5) * h) * self._to_world + self._origin
+        # _cell and _centre written out (the walk asks this at every step), the same
+        # arithmetic: math.floor gives an int already, and the comparisons clamp as
+        # min(max(...)) does.
+        origin, to_world = self._origin, self._to_world
+        h, rows, cols = self.h, self._rows, self._cols
+        m = (p - origin) * self._to_map
+        col = math.floor(m.real / h) + 1
+        if not 0 <= col < cols:
+            col = 0 if col < 0 else cols - 1
+        row = math.floor(m.imag / h) + 1
+        if not 0 <= row < rows:
+            row = 0 if row < 0 else rows - 1
+        centre = complex((col - 0.5) * h, (row - 0.5) * h) * to_world + origin
         flat = row * cols + col
         lower = self._flat_distance[flat] - abs(p - centre) - self.disc_radius - self._rounding
-        nearest = (complex((self._flat_nearest_col[flat] - 0.5) * h,
-                           (self._flat_nearest_row[flat] - 0.5) * h) * self._to_world
-                   + self._origin)
-        offset = nearest - p
+        offset = (complex((self._flat_nearest_col[flat] - 0.5) * h,
+                          (self._flat_nearest_row[flat] - 0.5) * h) * to_world + origin) - p
         dist = abs(offset)
         return lower, dist - self.disc_radius, (offset / dist if dist > 0.0 else 0j)
 
@@ -283,34 +288,9 @@ class GridField:
         The clearance is exact where it is below ``step_reach``, else a lower bound (at
         least ``step_reach``).
         """
-        # _map_clearance and repulsive_magnitude written out (the walk asks this at every
-        # step and twice at some): the same arithmetic in the same order. math.floor gives an
-        # int already, and the chained comparisons clamp as min(max(...)) does.
-        origin, to_world = self._origin, self._to_world
-        h, rows, cols = self.h, self._rows, self._cols
-        m = (p - origin) * self._to_map
-        col = math.floor(m.real / h) + 1
-        if not 0 <= col < cols:
-            col = 0 if col < 0 else cols - 1
-        row = math.floor(m.imag / h) + 1
-        if not 0 <= row < rows:
-            row = 0 if row < 0 else rows - 1
-        centre = complex((col - 0.5) * h, (row - 0.5) * h) * to_world + origin
-        flat = row * cols + col
-        disc_radius = self.disc_radius
-        lower = self._flat_distance[flat] - abs(p - centre) - disc_radius - self._rounding
-        offset = (complex((self._flat_nearest_col[flat] - 0.5) * h,
-                          (self._flat_nearest_row[flat] - 0.5) * h) * to_world + origin) - p
-        dist = abs(offset)
-        upper = dist - disc_radius
-        if dist > 0.0:
-            rho = upper + self._rho_shift
-            if rho < MIN_RHO:
-                rho = MIN_RHO
-            excess = 1.0 / rho - inv_rho_0
-            force = -(0.0 if excess <= 0.0 else k_rep * excess / (rho * rho)) * (offset / dist)
-        else:
-            force = 0j
+        lower, upper, towards = self._map_clearance(p)
+        force = (-repulsive_magnitude(upper + self._rho_shift, k_rep, inv_rho_0) * towards
+                 if towards else 0j)
         value = lower if lower >= self.step_reach else self._exact_map_clearance(p, upper)
         if not self.circles.near:           # the circles' pass would give (reach, 0j)
             return min(value, self.reach), force + 0j
@@ -421,39 +401,6 @@ class GridField:
         return (min(box[0], circles[0]), min(box[1], circles[1]), max(box[2], circles[2]),
                 max(box[3], circles[3]))
 
-    def discs_in_box(self, points: ComplexArray, pad: float) -> Tuple[ComplexArray, FloatArray]:
-        """
-        Return the map's discs (boundary cells) within the map-frame bounding box of ``points``.
-
-        Parameters
-        ----------
-        points : ndarray of complex, shape (K,)
-            World points in m.
-        pad : float
-            Extra distance in m around the box.
-
-        Returns
-        -------
-        centres : ndarray of complex, shape (D,)
-            World-frame centres in m.
-        radii : ndarray, shape (D,)
-            The disc radius, once per centre.
-
-        """
-        m = (points - self._origin) * self._to_map
-        h = self.h
-        rows, cols = self._occupied.shape
-        grow = (pad + self.disc_radius) / h + 1.0
-        c0 = max(int(math.floor(m.real.min() / h - grow)) + 1, 0)
-        c1 = min(int(math.ceil(m.real.max() / h + grow)) + 2, cols)
-        r0 = max(int(math.floor(m.imag.min() / h - grow)) + 1, 0)
-        r1 = min(int(math.ceil(m.imag.max() / h + grow)) + 2, rows)
-        flat = np.flatnonzero(self._boundary[r0:r1, c0:c1])    # as in discs_near
-        rr, cc = np.divmod(flat, max(c1 - c0, 1))
-        centres = (((cc + c0 - 0.5) * h + 1j * ((rr + r0 - 0.5) * h)) * self._to_world
-                   + self._origin)
-        return centres, np.full(len(centres), self.disc_radius)
-
     def segments_clear_map(self, starts: ComplexArray, ends: ComplexArray, margin: float
                            ) -> BoolArray:
         """
@@ -528,59 +475,6 @@ class GridField:
         return (np.minimum(lower, circles).astype(np.float64),
                 np.minimum(np.minimum(upper, circles), cap).astype(np.float64))
 
-    def shortcut_tester(self, margin: float) -> 'GridShortcuts':
+    def shortcut_tester(self, margin: float) -> GridShortcuts:
         """Return the shortening's tester for this map and its circles."""
         return GridShortcuts(self, margin)
-
-
-class GridShortcuts(DiscShortcuts):
-    """
-    The shortening's questions on a map: fans of shortcuts, single segments, a final check.
-
-    Fans are certified by the distance field where they can be and tested against the
-    cells' discs in their bounding box otherwise; the taut pull lists the discs round its
-    path as for circles, their cells as chains of discs.
-    """
-
-    chains = True
-
-    def __init__(self, field: GridField, margin: float) -> None:
-        super().__init__(field.obstacles, margin)
-        self.field = field
-
-    def fan(self, anchor: complex, targets: ComplexArray) -> BoolArray:
-        """Which shortcuts ``anchor -> targets[k]`` keep the margin from map and circles."""
-        clear = super().fan(anchor, targets)
-        if len(targets) == 0:
-            return clear
-        starts = np.full(len(targets), anchor, dtype=np.complex128)
-        clear &= self.field.segments_clear_map(starts, targets, self.margin)
-        return clear
-
-    def fans(self, anchors: ComplexArray, targets: ComplexArray) -> BoolArray:
-        """
-        Which shortcuts ``anchors[i] -> targets[k]`` keep the margin, shape (A, K).
-
-        Row ``i`` is :meth:`fan` of ``anchors[i]``: the circles' fans one by one, the map's
-        segments of every row in one call (each segment's answer is its own, whichever
-        segments share the call).
-        """
-        clear = np.ones((len(anchors), len(targets)), dtype=bool)
-        if clear.size == 0:
-            return clear
-        for row, anchor in zip(clear, anchors):
-            row &= super().fan(anchor, targets)
-        clear &= self.field.segments_clear_map(np.repeat(anchors, len(targets)),
-                                               np.tile(targets, len(anchors)),
-                                               self.margin).reshape(clear.shape)
-        return clear
-
-    def keep_near(self, points: List[complex], slack: float) -> None:
-        """List the circles and the map's discs within ``slack`` of the box of ``points``."""
-        super().keep_near(points, slack)
-        centres, radii = self.field.discs_in_box(np.array(points), slack)
-        self.listed.extend(zip(centres.tolist(), radii.tolist()))   # a new list every call
-
-    def verify(self, path: FloatArray) -> bool:
-        """Whether every segment of ``path`` keeps the margin from the map and the circles."""
-        return bool(self.field.segments_clear(path[:-1], path[1:], self.margin).all())

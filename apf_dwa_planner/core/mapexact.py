@@ -94,7 +94,7 @@ def _ranges(sizes: IntArray) -> Tuple[IntArray, IntArray]:
 
 def _centres(rows: IntArray, cols: IntArray, h: float, to_world: complex, origin: complex
              ) -> ComplexArray:
-    """World centres of framed cells, as :meth:`GridField.discs_in_box` computes them."""
+    """World centres of framed cells: cell (r, c) has ((c - 0.5) h, (r - 0.5) h) on the map."""
     m = (cols - 0.5) * h + 1j * ((rows - 0.5) * h)
     return m * to_world + origin
 

@@ -3,7 +3,7 @@ Circles as the shortening queries them: shortcut fans and single segments.
 
 :class:`DiscShortcuts` is the tester that
 :meth:`~apf_dwa_planner.core.obstacles.DiscField.shortcut_tester` returns, and the base of the
-map's (:class:`~apf_dwa_planner.core.gridfield.GridShortcuts`).
+map's (:class:`~apf_dwa_planner.core.mapshortcuts.GridShortcuts`).
 """
 
 from __future__ import annotations

@@ -227,7 +227,7 @@ def _fans(discs: Shortcuts, anchors: ComplexArray, targets: ComplexArray,
     Which shortcuts ``anchors[i] -> targets[k]`` pass the test, shape (A, K).
 
     A tester with a ``fans`` method (a map's,
-    :meth:`~apf_dwa_planner.core.gridfield.GridShortcuts.fans`) answers them all in one
+    :meth:`~apf_dwa_planner.core.mapshortcuts.GridShortcuts.fans`) answers them all in one
     call, with the answers of its fans one anchor at a time; the others fan by anchor.
     """
     fans = getattr(discs, 'fans', None)
