@@ -180,6 +180,14 @@ class ApfWalker:
         field, k_att, d_0 = self.field, self.k_att, self.d_0
         k_rep, inv_rho_0 = self.k_rep, self.inv_rho_0
         bounds, skin, tolerance = self.bounds, field.skin, self.tolerance
+        xmin, ymin, xmax, ymax = bounds if bounds is not None else (0.0, 0.0, 0.0, 0.0)
+        probe = field.probe
+        # The plain step writes attractive_force_at out (the walk's hottest call) with the
+        # same operations in the same order, so the force has the same bits: -k_att * offset
+        # within d_0, (-k_att * d_0 / |offset|) * offset beyond; the rarer corrected and slid
+        # steps call it. |new - goal| and |F| of the new point are kept for the next step.
+        neg_k_att, neg_k_att_d_0 = -k_att, -k_att * d_0
+        blocked_near, step_near = margin + TIE, margin + step
         points: List[complex] = []
         path = self.path
         limit = min(limit, path.budget)         # max_iterations may end this run first
@@ -189,13 +197,13 @@ class ApfWalker:
         field.update(q, step)
         force = (attractive_force_at(q - goal, k_att, d_0)
                  + field.repulsion(q, k_rep, inv_rho_0))
+        size = abs(force)
+        dist = abs(q - goal)
         for n in range(limit):
-            dist = abs(q - goal)
             if dist <= tolerance and self.segment_clear(q, goal):
                 points.append(goal)
                 path.spend(n + 1 - spent)
                 return points, Stop.ARRIVED
-            size = abs(force)
             if size < ZERO_FORCE:
                 path.spend(n - spent)
                 return self._stopped(points, q, dist, Stop.ZERO_FORCE)
@@ -203,40 +211,47 @@ class ApfWalker:
             new = q + step * direction
             if abs(q - field.anchor) + step > skin:
                 field.update(q, step)
-            clearance, repulsion = field.probe(new, k_rep, inv_rho_0)
-            ahead = attractive_force_at(new - goal, k_att, d_0) + repulsion
-            if (ahead * direction.conjugate()).real < CHATTER * abs(ahead):
+            clearance, repulsion = probe(new, k_rep, inv_rho_0)
+            offset = new - goal
+            dist_new = abs(offset)
+            ahead = (neg_k_att * offset if dist_new <= d_0
+                     else (neg_k_att_d_0 / dist_new) * offset) + repulsion
+            size = abs(ahead)
+            if (ahead * direction.conjugate()).real < CHATTER * size:
                 # The step overshoots the floor of a valley: take the bisector of the
                 # directions at both ends (Heun's correction of the fixed step).
-                bisector = direction + ahead / abs(ahead)
+                bisector = direction + ahead / size
                 if abs(bisector) > ZERO_FORCE:
                     new = q + bisector * (step / abs(bisector))
-                    clearance, repulsion = field.probe(new, k_rep, inv_rho_0)
+                    clearance, repulsion = probe(new, k_rep, inv_rho_0)
                     ahead = attractive_force_at(new - goal, k_att, d_0) + repulsion
-            if bounds is not None and not (bounds[0] <= new.real <= bounds[2]
-                                           and bounds[1] <= new.imag <= bounds[3]):
+                    dist_new, size = abs(new - goal), abs(ahead)
+            if bounds is not None and not (xmin <= new.real <= xmax
+                                           and ymin <= new.imag <= ymax):
                 slid = self._slide(q, new)
                 if slid is None:
                     path.spend(n + 1 - spent)
                     return self._stopped(points, q, dist, Stop.BLOCKED)
                 new = slid
-                clearance, repulsion = field.probe(new, k_rep, inv_rho_0)
+                clearance, repulsion = probe(new, k_rep, inv_rho_0)
                 ahead = attractive_force_at(new - goal, k_att, d_0) + repulsion
-            if clearance < margin + step and (clearance < margin + TIE or not field.step_clear(
+                dist_new, size = abs(new - goal), abs(ahead)
+            if clearance < step_near and (clearance < blocked_near or not field.step_clear(
                     q, new, margin, clearance)):
                 path.spend(n + 1 - spent)
                 return self._stopped(points, q, dist, Stop.BLOCKED)
             # Oscillation: back within step_size / 2 of one of the last points. Consecutive
             # points are at most a step apart, so a point at distance d is followed by
             # (d - half) / step points that are all at least half away: skip them.
-            i, end = max(0, len(recent) - window), len(recent)
+            end = len(recent)
+            i = end - window if end > window else 0
             while i < end:
                 d = abs(recent[i] - new)
                 if d < half:
                     path.spend(n + 1 - spent)
                     return self._stopped(points, q, dist, Stop.OSCILLATION)
                 i += 1 if d < half + step else int((d - half) / step)
-            if dist <= d_0 and abs(new - goal) >= dist:
+            if dist <= d_0 and dist_new >= dist:
                 # Final approach: the field would not bring the robot closer to a goal it
                 # can reach in a straight line.
                 run = self.straight_run(q, goal)
@@ -246,7 +261,7 @@ class ApfWalker:
                     return points, Stop.ARRIVED
             points.append(new)
             recent.append(new)
-            q, force = new, ahead
+            q, force, dist = new, ahead, dist_new
             if n & 63 == 63:
                 path.spend(n + 1 - spent)
                 spent = n + 1
