@@ -182,11 +182,7 @@ class ApfWalker:
         bounds, skin, tolerance = self.bounds, field.skin, self.tolerance
         xmin, ymin, xmax, ymax = bounds if bounds is not None else (0.0, 0.0, 0.0, 0.0)
         probe = field.probe
-        # The plain step writes attractive_force_at out (the walk's hottest call) with the
-        # same operations in the same order, so the force has the same bits: -k_att * offset
-        # within d_0, (-k_att * d_0 / |offset|) * offset beyond; the rarer corrected and slid
-        # steps call it. |new - goal| and |F| of the new point are kept for the next step.
-        neg_k_att, neg_k_att_d_0 = -k_att, -k_att * d_0
+        # |new - goal| and |F| of the new point are kept for the next step.
         blocked_near, step_near = margin + TIE, margin + step
         points: List[complex] = []
         path = self.path
@@ -212,10 +208,8 @@ class ApfWalker:
             if abs(q - field.anchor) + step > skin:
                 field.update(q, step)
             clearance, repulsion = probe(new, k_rep, inv_rho_0)
-            offset = new - goal
-            dist_new = abs(offset)
-            ahead = (neg_k_att * offset if dist_new <= d_0
-                     else (neg_k_att_d_0 / dist_new) * offset) + repulsion
+            ahead = attractive_force_at(new - goal, k_att, d_0) + repulsion
+            dist_new = abs(new - goal)
             size = abs(ahead)
             if (ahead * direction.conjugate()).real < CHATTER * size:
                 # The step overshoots the floor of a valley: take the bisector of the
