@@ -128,8 +128,8 @@ class DiscIndex:
         """
         Return the depth (m) and index of the disc that cuts a polyline deepest, or None.
 
-        Few discs and vertices are measured in plain Python (:func:`_deepest_plain`), the same
-        arithmetic as :meth:`cuts` without the cost of numpy calls on tiny arrays.
+        Few discs and vertices are measured in plain Python (:func:`_deepest_plain`), the
+        steps of :meth:`cuts` without the cost of numpy calls on tiny arrays.
         """
         if not self.bucketed and len(points) <= self.PLAIN:
             return _deepest_plain(points, self.listed, skip)
@@ -145,9 +145,11 @@ def _deepest_plain(points: Sequence[complex], discs: Sequence[Tuple[complex, flo
     """
     :meth:`DiscIndex.deepest` over all ``discs`` (centres, inflated radii in m), in Python.
 
-    Every step is the one of :func:`_piece_distances` on Python ``complex`` and ``float``
-    (IEEE arithmetic alike, so the depths agree bit for bit), and the first of equal depths
-    wins, as :func:`numpy.argmax` picks it.
+    Every step is the one of :func:`_piece_distances` on Python ``complex`` and ``float``,
+    and the first of equal depths wins, as :func:`numpy.argmax` picks it. numpy's complex
+    ``abs`` and products can differ from Python's in the last bit, so a depth may differ
+    from the numpy path's by that rounding (in 43 of 300 random queries), and the disc
+    picked only where two depths tie within it.
     """
     pieces = []
     for a, b in zip(points, points[1:]):
