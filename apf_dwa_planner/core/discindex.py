@@ -148,8 +148,8 @@ def _deepest_plain(points: Sequence[complex], discs: Sequence[Tuple[complex, flo
     Every step is the one of :func:`_piece_distances` on Python ``complex`` and ``float``,
     and the first of equal depths wins, as :func:`numpy.argmax` picks it. numpy's complex
     ``abs`` and products can differ from Python's in the last bit, so a depth may differ
-    from the numpy path's by that rounding (in 43 of 300 random queries), and the disc
-    picked only where two depths tie within it.
+    from the numpy path's by that rounding, and the disc picked only where two depths tie
+    within it.
     """
     pieces = []
     for a, b in zip(points, points[1:]):
