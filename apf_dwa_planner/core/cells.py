@@ -26,7 +26,7 @@ import numpy.typing as npt
 MAX_CELLS = 1_000_000
 """Largest number of grid cells; a larger world gets coarser cells."""
 
-BAND_CELLS = 40_000
+BAND_CELLS = 10_000
 """Cells whose clearance is computed at once, between two looks at the clock."""
 
 ClearanceFn = Callable[[FloatArray, FloatArray, float], Tuple[FloatArray, FloatArray]]
