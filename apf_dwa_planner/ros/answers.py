@@ -7,10 +7,11 @@ answer, a replan, the arrival, a cancel: the triggers of
 status of a stamp therefore goes with the k-th paths of that stamp (topics may deliver in
 any order, so an answer is complete once all three are in).
 
-Paths are received as serialized bytes and read with numpy
-(:func:`~apf_dwa_planner.ros.wire.path_points`): rclpy would build a Python object per pose,
-about 28 us each, before the callback could even see the path. The message objects are built
-only when asked for (:class:`PathLog`).
+Paths and statuses are received as serialized bytes and read with numpy and struct
+(:func:`~apf_dwa_planner.ros.wire.path_points`, :func:`~apf_dwa_planner.ros.wire.status_fields`):
+rclpy would build a Python object per pose (about 28 us each) and per key before the callback
+could even see the message. The message objects are built only when asked for
+(:class:`MessageLog`).
 """
 
 from __future__ import annotations
@@ -18,13 +19,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 from dataclasses import field
 import time
-from typing import Dict, Iterator, List, Optional, overload, Sequence, Tuple, Union
+from typing import (Any, cast, Dict, Iterator, List, Optional, overload, Sequence, Tuple,
+                    TypeVar, Union)
 
 from apf_dwa_planner.ros.conversions import Stamp
-from apf_dwa_planner.ros.conversions import stamp_key
 from apf_dwa_planner.ros.status import PATH_TRIGGERS
-from apf_dwa_planner.ros.status import status_values
 from apf_dwa_planner.ros.wire import path_points
+from apf_dwa_planner.ros.wire import status_fields
+from apf_dwa_planner.ros.wire import status_fields_of
+from apf_dwa_planner.ros.wire import StatusFields
 from diagnostic_msgs.msg import DiagnosticArray
 from nav_msgs.msg import Path as PathMsg
 import numpy as np
@@ -80,14 +83,15 @@ class Answer:
         return self.values.get('trigger', '')
 
 
-def make_answer(status: DiagnosticArray, raw: FloatArray, optimized: FloatArray) -> Answer:
+def make_answer(status: Union[DiagnosticArray, StatusFields], raw: FloatArray,
+                optimized: FloatArray) -> Answer:
     """
-    Build the :class:`Answer` of a status message and its paths.
+    Build the :class:`Answer` of a status and its paths.
 
     Parameters
     ----------
-    status : diagnostic_msgs.msg.DiagnosticArray
-        A ``planning_status`` message.
+    status : diagnostic_msgs.msg.DiagnosticArray or StatusFields
+        A ``planning_status`` message, or its fields as read from its bytes.
     raw, optimized : ndarray, shape (N, 2)
         Its paths in m.
 
@@ -97,15 +101,10 @@ def make_answer(status: DiagnosticArray, raw: FloatArray, optimized: FloatArray)
         The answer.
 
     """
-    values = status_values(status)
-    message, level = '', 0
-    if status.status:
-        first = status.status[0]
-        message = first.message
-        # A byte field: rclpy gives bytes of length one.
-        level = first.level[0] if isinstance(first.level, bytes) else int(first.level)
-    return Answer(status=values.get('result', ''), message=message, values=values, raw=raw,
-                  optimized=optimized, stamp=stamp_key(status.header.stamp), level=level)
+    fields = status if isinstance(status, StatusFields) else status_fields_of(status)
+    values = dict(fields.values)
+    return Answer(status=values.get('result', ''), message=fields.message, values=values,
+                  raw=raw, optimized=optimized, stamp=fields.stamp, level=fields.level)
 
 
 class ReceivedPath:
@@ -135,44 +134,98 @@ class ReceivedPath:
         return self._msg
 
 
-class PathLog(Sequence[PathMsg]):
+class ReceivedStatus:
     """
-    The paths of one topic in arrival order: a sequence of ``nav_msgs/Path``.
+    One status as received: its fields (read from its bytes); the message object on demand.
 
-    Items are :class:`ReceivedPath` inside; indexing and iterating give the messages.
+    Parameters
+    ----------
+    data : bytes or diagnostic_msgs.msg.DiagnosticArray
+        The serialized ``planning_status``, or the message (a caller's own subscription).
+
+    """
+
+    __slots__ = ('data', 'fields', 'values', '_msg')
+
+    def __init__(self, data: Union[bytes, DiagnosticArray]) -> None:
+        self._msg: Optional[DiagnosticArray] = None
+        if isinstance(data, bytes):
+            self.data = data
+            self.fields: StatusFields = status_fields(data)
+        else:
+            self._msg, self.data = data, b''
+            self.fields = status_fields_of(data)
+        self.values: Dict[str, str] = dict(self.fields.values)
+
+    @property
+    def stamp(self) -> Stamp:
+        """Return the status's ``header.stamp`` as ``(sec, nanosec)``."""
+        return self.fields.stamp
+
+    def message(self) -> DiagnosticArray:
+        """Return the ``diagnostic_msgs/DiagnosticArray`` (deserialized once, when asked)."""
+        if self._msg is None:
+            self._msg = deserialize_message(self.data, DiagnosticArray)
+        return self._msg
+
+
+M = TypeVar('M')
+
+
+class MessageLog(Sequence[M]):
+    """
+    The messages of one topic in arrival order, read from their bytes.
+
+    Items are :class:`ReceivedPath` or :class:`ReceivedStatus` inside (what the node's code
+    reads); indexing and iterating give the message objects, built on first use.
     """
 
     def __init__(self) -> None:
-        self.received: List[ReceivedPath] = []
-        """The paths as received (bytes, stamp, points)."""
+        self.received: List[Any] = []
+        """The messages as received (:class:`ReceivedPath` or :class:`ReceivedStatus`)."""
 
-    def append(self, path: ReceivedPath) -> None:
-        """Add a path received."""
-        self.received.append(path)
+    def append(self, item: Any) -> None:
+        """Add a message received."""
+        self.received.append(item)
 
     def __len__(self) -> int:
-        """Return how many paths arrived."""
+        """Return how many messages arrived."""
         return len(self.received)
 
     @overload
-    def __getitem__(self, index: int) -> PathMsg: ...
+    def __getitem__(self, index: int) -> M: ...
 
     @overload
-    def __getitem__(self, index: slice) -> List[PathMsg]: ...
+    def __getitem__(self, index: slice) -> List[M]: ...
 
-    def __getitem__(self, index: Union[int, slice]) -> Union[PathMsg, List[PathMsg]]:
+    def __getitem__(self, index: Union[int, slice]) -> Union[M, List[M]]:
         """Return the message (or messages) at ``index``."""
         if isinstance(index, slice):
-            return [path.message() for path in self.received[index]]
-        return self.received[index].message()
+            return [item.message() for item in self.received[index]]
+        return cast(M, self.received[index].message())
 
-    def __iter__(self) -> Iterator[PathMsg]:
+    def __iter__(self) -> Iterator[M]:
         """Iterate over the messages."""
-        return (path.message() for path in self.received)
+        return (item.message() for item in self.received)
 
-    def __add__(self, other: Sequence[PathMsg]) -> List[PathMsg]:
+    def __add__(self, other: Sequence[M]) -> List[M]:
         """Return the messages of both, as a list (as adding two lists does)."""
         return [*self, *other]
+
+    def __eq__(self, other: object) -> bool:
+        """Compare the messages with a list's or another log's, as two lists compare."""
+        if isinstance(other, (list, MessageLog)):
+            return list(self) == list(other)
+        return NotImplemented
+
+    __hash__ = None  # type: ignore[assignment]  # mutable, as a list
+
+
+PathLog = MessageLog[PathMsg]
+"""The paths of one topic (``nav_msgs/Path`` when indexed)."""
+
+StatusLog = MessageLog[DiagnosticArray]
+"""The statuses (``diagnostic_msgs/DiagnosticArray`` when indexed)."""
 
 
 class OutputLog:
@@ -181,19 +234,19 @@ class OutputLog:
 
     Attributes
     ----------
-    statuses : list
-        The status messages in arrival order.
+    statuses : StatusLog
+        The statuses in arrival order (messages when indexed).
     raw_paths, optimized_paths : PathLog
         The paths in arrival order (messages when indexed).
 
     """
 
     def __init__(self) -> None:
-        self.statuses: List[DiagnosticArray] = []
+        self.statuses = StatusLog()
         self.raw_paths = PathLog()
         self.optimized_paths = PathLog()
         self._paths = {'raw_path': self.raw_paths, 'optimized_path': self.optimized_paths}
-        self._statuses: Dict[Stamp, List[DiagnosticArray]] = {}
+        self._statuses: Dict[Stamp, List[ReceivedStatus]] = {}
         self._by_stamp: Dict[str, Dict[Stamp, List[ReceivedPath]]] = {
             topic: {} for topic in self._paths}
         self._arrival: Dict[str, Dict[Stamp, float]] = {topic: {} for topic in TOPICS}
@@ -210,8 +263,8 @@ class OutputLog:
         topic : str
             ``'planning_status'``, ``'raw_path'`` or ``'optimized_path'``.
         msg : object
-            A ``DiagnosticArray`` for the status; for a path the serialized
-            ``nav_msgs/Path`` (bytes) or, from a caller's own subscription, the message.
+            The serialized message (bytes, as the client's raw subscriptions receive it)
+            or, from a caller's own subscription, the message object.
 
         """
         received_ns = time.time_ns()
@@ -223,8 +276,8 @@ class OutputLog:
             self._paths[topic].append(path)
             self._by_stamp[topic].setdefault(key, []).append(path)
         else:
-            status: DiagnosticArray = msg
-            key = stamp_key(status.header.stamp)
+            status = ReceivedStatus(cast(Union[bytes, DiagnosticArray], msg))
+            key = status.stamp
             self.statuses.append(status)
             self._statuses.setdefault(key, []).append(status)
         self._arrival[topic].setdefault(key, time.perf_counter())
@@ -239,11 +292,15 @@ class OutputLog:
         """Return :func:`time.time_ns` when that message's callback began, and when it was kept."""
         return self._received_ns[topic].get(stamp)
 
+    def _received_for(self, stamp: Stamp, trigger: Optional[str]) -> List[ReceivedStatus]:
+        """Return the statuses received with this stamp (and ``trigger``), as received."""
+        return [s for s in self._statuses.get(stamp, [])
+                if trigger is None or s.values.get('trigger') == trigger]
+
     def statuses_for(self, stamp: Stamp,
                      trigger: Optional[str] = None) -> List[DiagnosticArray]:
         """Return the statuses received with this stamp (and ``trigger``), in order."""
-        return [s for s in self._statuses.get(stamp, [])
-                if trigger is None or status_values(s).get('trigger') == trigger]
+        return [s.message() for s in self._received_for(stamp, trigger)]
 
     def paths_for(self, stamp: Stamp) -> Tuple[List[ReceivedPath], List[ReceivedPath]]:
         """Return the raw and the optimized paths received with this stamp, in order."""
@@ -265,8 +322,8 @@ class OutputLog:
             ``None`` before the status and both its paths arrived.
 
         """
-        mine = [s for s in self.statuses_for(stamp)
-                if status_values(s).get('trigger') in PATH_TRIGGERS]
+        mine = [s for s in self._received_for(stamp, None)
+                if s.values.get('trigger') in PATH_TRIGGERS]
         index = len(mine) - 1
         if index < 0:
             return None
@@ -275,5 +332,5 @@ class OutputLog:
             if len(raws) <= index or len(optimized) <= index:
                 return None
             self._answers[(stamp, index)] = make_answer(
-                mine[index], raws[index].points, optimized[index].points)
+                mine[index].fields, raws[index].points, optimized[index].points)
         return self._answers[(stamp, index)]

@@ -57,6 +57,8 @@ from apf_dwa_planner.ros.process import planner_command
 from apf_dwa_planner.ros.process import PlannerExited
 from apf_dwa_planner.ros.process import PlannerProcess
 from apf_dwa_planner.ros.qos import MAP_QOS
+from apf_dwa_planner.ros.qos import NO_PUBLISHER_EVENTS
+from apf_dwa_planner.ros.qos import NO_SUBSCRIPTION_EVENTS
 from apf_dwa_planner.ros.qos import reliable_qos
 from apf_dwa_planner.ros.services import ServiceCaller
 from apf_dwa_planner.ros.sim_link import SimLink
@@ -136,7 +138,10 @@ class PlannerClient(ServiceCaller):
             options = SignalHandlerOptions.ALL if signal_handlers else SignalHandlerOptions.NO
             rclpy.init(context=context, domain_id=domain, signal_handler_options=options)
         self.context: Context = context
-        node = rclpy.create_node(node_name, context=context, namespace=namespace)
+        # The client's node has no parameters of its own to serve: no parameter services
+        # (six fewer entities for its executor to visit on every wake-up).
+        node = rclpy.create_node(node_name, context=context, namespace=namespace,
+                                 start_parameter_services=False)
         self._owns_executor = executor is None
         if executor is None:
             executor = SingleThreadedExecutor(context=context)
@@ -144,25 +149,31 @@ class PlannerClient(ServiceCaller):
         super().__init__(node, executor, planner_name, process)
         self.frame_id = frame_id
         latched, volatile = reliable_qos(depth, True), reliable_qos(depth, False)
-        self.goal_publisher = self.node.create_publisher(PoseStamped, 'goal_pose', volatile)
-        self.start_publisher = self.node.create_publisher(PoseWithCovarianceStamped,
-                                                          'initialpose', volatile)
-        self.obstacle_publisher = self.node.create_publisher(
-            MarkerArray, 'obstacles', latched if latched_obstacles else volatile)
+        # No QoS event handlers: the executor visits each on every wake-up (qos.py), and
+        # the planner's inputs report a publisher they cannot take in its own log.
+        pub, sub = self.node.create_publisher, self.node.create_subscription
+        quiet_pub, quiet_sub = NO_PUBLISHER_EVENTS, NO_SUBSCRIPTION_EVENTS
+        self.goal_publisher = pub(PoseStamped, 'goal_pose', volatile, event_callbacks=quiet_pub)
+        self.start_publisher = pub(PoseWithCovarianceStamped, 'initialpose', volatile,
+                                   event_callbacks=quiet_pub)
+        self.obstacle_publisher = pub(MarkerArray, 'obstacles',
+                                      latched if latched_obstacles else volatile,
+                                      event_callbacks=quiet_pub)
         # A transient-local publisher matches both obstacle subscriptions of the node.
         self._obstacle_matches = 2 if latched_obstacles else 1
-        self.map_publisher = self.node.create_publisher(OccupancyGrid, 'map', MAP_QOS)
+        self.map_publisher = pub(OccupancyGrid, 'map', MAP_QOS, event_callbacks=quiet_pub)
         self.outputs = OutputLog()
         self.statuses = self.outputs.statuses
         self.raw_paths = self.outputs.raw_paths
         self.optimized_paths = self.outputs.optimized_paths
-        # Paths arrive as bytes, read with numpy (answers.PathLog): no object per pose.
+        # Paths and statuses arrive as bytes (answers.MessageLog): no object per pose or key.
         self.path_subscriptions = [
-            self.node.create_subscription(PathMsg, topic, self._keeper(topic), latched,
-                                          raw=True)
+            sub(PathMsg, topic, self._keeper(topic), latched, raw=True,
+                event_callbacks=quiet_sub)
             for topic in ('raw_path', 'optimized_path')]
-        self.status_subscription = self.node.create_subscription(
-            DiagnosticArray, 'planning_status', self._keeper('planning_status'), latched)
+        self.status_subscription = sub(DiagnosticArray, 'planning_status',
+                                       self._keeper('planning_status'), latched, raw=True,
+                                       event_callbacks=quiet_sub)
         self.plan_client = self.node.create_client(GetPlan, 'plan')
         self._last_stamp_ns = 0
         self._closed = False

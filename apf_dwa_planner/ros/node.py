@@ -38,7 +38,9 @@ from apf_dwa_planner.ros.parameters import ParameterError
 from apf_dwa_planner.ros.planning import ActiveGoal
 from apf_dwa_planner.ros.planning import GoalPlanning
 from apf_dwa_planner.ros.qos import GOAL_QOS
+from apf_dwa_planner.ros.qos import input_events
 from apf_dwa_planner.ros.qos import MAP_QOS
+from apf_dwa_planner.ros.qos import NO_SUBSCRIPTION_EVENTS
 from apf_dwa_planner.ros.qos import OBSTACLE_LATCHED_QOS
 from apf_dwa_planner.ros.qos import OBSTACLE_VOLATILE_QOS
 from apf_dwa_planner.ros.qos import POSE_QOS
@@ -61,8 +63,6 @@ from nav_msgs.srv import GetPlan
 import numpy as np
 import numpy.typing as npt
 from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo
-from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rclpy.timer import Timer
@@ -121,20 +121,24 @@ class PlannerNode(Node):
         # rclpy passes the message info (its reception time) to a two-argument callback; its
         # annotation knows only the one-argument kind. A map is taken as bytes: the worker
         # deserializes it (about 90 ms for 4,000 x 4,000 cells).
+        log = self.get_logger()
         self.create_subscription(OccupancyGrid, 'map', self._on_map,  # type: ignore[arg-type]
-                                 MAP_QOS, raw=True)
-        quiet = SubscriptionEventCallbacks(
-            incompatible_qos=self._on_incompatible_obstacle_qos, use_default_callbacks=False)
+                                 MAP_QOS, raw=True, event_callbacks=input_events(log, 'map'))
+        # A volatile obstacle publisher misses the transient-local subscription by design
+        # and meets the volatile one: only the latter watches QoS (qos.py says why).
         self.create_subscription(MarkerArray, 'obstacles', self._on_obstacle_bytes,
-                                 OBSTACLE_LATCHED_QOS, event_callbacks=quiet, raw=True)
+                                 OBSTACLE_LATCHED_QOS, event_callbacks=NO_SUBSCRIPTION_EVENTS,
+                                 raw=True)
         self.create_subscription(MarkerArray, 'obstacles', self._on_obstacle_bytes,
-                                 OBSTACLE_VOLATILE_QOS, raw=True)
-        self.create_subscription(PoseWithCovarianceStamped, 'initialpose',
-                                 self._on_initial_pose, GOAL_QOS)
-        self.create_subscription(PoseWithCovarianceStamped, 'pose', self._on_pose, POSE_QOS)
-        self.create_subscription(Odometry, 'odom', self._on_odom, POSE_QOS)
-        self.create_subscription(PoseStamped, 'goal_pose',
-                                 self._on_goal, GOAL_QOS)  # type: ignore[arg-type]
+                                 OBSTACLE_VOLATILE_QOS, raw=True,
+                                 event_callbacks=input_events(log, 'obstacles'))
+        for kind, topic, callback, qos in (
+                (PoseWithCovarianceStamped, 'initialpose', self._on_initial_pose, GOAL_QOS),
+                (PoseWithCovarianceStamped, 'pose', self._on_pose, POSE_QOS),
+                (Odometry, 'odom', self._on_odom, POSE_QOS),
+                (PoseStamped, 'goal_pose', self._on_goal, GOAL_QOS)):
+            self.create_subscription(kind, topic, callback, qos,  # type: ignore[arg-type]
+                                     event_callbacks=input_events(log, topic))
         # The plan service is a coroutine that awaits its plan: in a group of its own, so
         # that the node's default (mutually exclusive) group goes on serving the rest.
         self.create_service(GetPlan, 'plan', self._on_plan_service,
@@ -373,13 +377,6 @@ class PlannerNode(Node):
         if update.changed:
             self._obstacles = None
             self._replan()
-
-    def _on_incompatible_obstacle_qos(self, event: QoSRequestedIncompatibleQoSInfo
-                                      ) -> None:
-        """Note a volatile obstacle publisher meeting the transient-local subscription."""
-        self.get_logger().debug(
-            'a volatile obstacles publisher does not match the transient-local '
-            'subscription; the volatile subscription receives it')
 
     async def _on_plan_service(self, request: GetPlan.Request,
                                response: GetPlan.Response) -> GetPlan.Response:

@@ -7,9 +7,10 @@ both paths first, then the status (``apf_dwa_msgs_notes/README.md``), with one l
 status (info for the ``OK`` codes, a warning otherwise), written by
 :class:`~apf_dwa_planner.ros.loglines.LineLogger`.
 
-Paths go out as serialized bytes (:func:`~apf_dwa_planner.ros.wire.path_bytes`: no Python
-object per pose), once :func:`~apf_dwa_planner.ros.wire.wire_matches` has found at start-up
-that the middleware reads them as the message objects; otherwise as message objects. The
+Paths and statuses go out as serialized bytes (:func:`~apf_dwa_planner.ros.wire.path_bytes`,
+:func:`~apf_dwa_planner.ros.wire.status_bytes`: no Python object per pose or key), once
+:func:`~apf_dwa_planner.ros.wire.wire_matches` has found at start-up that the middleware reads
+them as the message objects; otherwise as message objects. The
 marks of :class:`~apf_dwa_planner.ros.timings.AnswerTimes` are taken here as each step ends.
 """
 
@@ -23,6 +24,7 @@ from apf_dwa_planner.ros.loglines import LineLogger
 from apf_dwa_planner.ros.plan_markers import clear_markers
 from apf_dwa_planner.ros.plan_markers import planning_markers
 from apf_dwa_planner.ros.qos import MARKERS_QOS
+from apf_dwa_planner.ros.qos import NO_PUBLISHER_EVENTS
 from apf_dwa_planner.ros.qos import OUTPUT_QOS
 from apf_dwa_planner.ros.status import event_status
 from apf_dwa_planner.ros.status import format_point
@@ -30,9 +32,12 @@ from apf_dwa_planner.ros.status import OK_CODES
 from apf_dwa_planner.ros.status import refusal_status
 from apf_dwa_planner.ros.status import result_status
 from apf_dwa_planner.ros.status import ResultCode
+from apf_dwa_planner.ros.status import status_message
 from apf_dwa_planner.ros.status import Trigger
 from apf_dwa_planner.ros.timings import AnswerTimes
 from apf_dwa_planner.ros.wire import path_bytes
+from apf_dwa_planner.ros.wire import status_bytes
+from apf_dwa_planner.ros.wire import StatusFields
 from apf_dwa_planner.ros.wire import wire_matches
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Quaternion
@@ -68,12 +73,16 @@ class Outputs:
         """Whether paths are published as serialized bytes."""
         if not self.as_bytes:
             self._logger.warning(
-                'the middleware does not read paths serialized as little-endian CDR as '
-                'rclpy builds them: publishing message objects (slower for long paths)')
-        self.raw = node.create_publisher(Path, 'raw_path', OUTPUT_QOS)
-        self.optimized = node.create_publisher(Path, 'optimized_path', OUTPUT_QOS)
-        self.status = node.create_publisher(DiagnosticArray, 'planning_status', OUTPUT_QOS)
-        self.markers = node.create_publisher(MarkerArray, 'planning_markers', MARKERS_QOS)
+                'the middleware does not read paths and statuses serialized as little-endian '
+                'CDR as rclpy builds them: publishing message objects (slower for long paths)')
+        quiet = NO_PUBLISHER_EVENTS     # no QoS event handlers on outputs (qos.py: why)
+        self.raw = node.create_publisher(Path, 'raw_path', OUTPUT_QOS, event_callbacks=quiet)
+        self.optimized = node.create_publisher(Path, 'optimized_path', OUTPUT_QOS,
+                                               event_callbacks=quiet)
+        self.status = node.create_publisher(DiagnosticArray, 'planning_status', OUTPUT_QOS,
+                                            event_callbacks=quiet)
+        self.markers = node.create_publisher(MarkerArray, 'planning_markers', MARKERS_QOS,
+                                             event_callbacks=quiet)
 
     def path(self, points: FloatArray, header: Header,
              orientation: Optional[Quaternion] = None) -> Union[bytes, Path]:
@@ -106,10 +115,10 @@ class Outputs:
         if times is not None:
             times.mark('published')
 
-    def answer(self, msg: DiagnosticArray, line: str, ok: bool,
+    def answer(self, status: StatusFields, line: str, ok: bool,
                times: Optional[AnswerTimes] = None) -> None:
         """Publish a status and log its line (info when ``ok``, else a warning)."""
-        self.status.publish(msg)
+        self.status.publish(status_bytes(status) if self.as_bytes else status_message(status))
         if times is not None:
             times.mark('status')
         if ok:
@@ -125,23 +134,23 @@ class Outputs:
                times: Optional[AnswerTimes] = None) -> None:
         """Publish the status of a plan (:func:`~apf_dwa_planner.ros.status.result_status`)."""
         (_, map_text), (_, map_stamp) = map_keys
-        msg, line = result_status(header, result, note, trigger, start, goal, obstacles,
-                                  map_text, map_stamp, extra)
-        self.answer(msg, line, result.success, times)
+        status, line = result_status(header, result, note, trigger, start, goal, obstacles,
+                                     map_text, map_stamp, extra)
+        self.answer(status, line, result.success, times)
 
     def event(self, header: Header, code: ResultCode, message: str, method: str,
               trigger: Trigger, start: Tuple[float, float], goal: Tuple[float, float],
               extra: KeyValues) -> None:
         """Publish the status of an answer without a plan that names its start and goal."""
         values = [('start', format_point(start)), ('goal', format_point(goal)), *extra]
-        msg = event_status(header, code, message, method, trigger, values)
-        self.answer(msg, f'{trigger} {code}: {message}', code in OK_CODES)
+        status = event_status(header, code, message, method, trigger, values)
+        self.answer(status, f'{trigger} {code}: {message}', code in OK_CODES)
 
     def refusal(self, header: Header, code: ResultCode, reason: str, method: str,
                 trigger: Trigger) -> None:
         """Publish the status of a request refused before planning."""
-        msg, line = refusal_status(header, code, reason, method, trigger)
-        self.answer(msg, line, False)
+        status, line = refusal_status(header, code, reason, method, trigger)
+        self.answer(status, line, False)
 
     def plan_markers(self, result: PlanResult, header: Header) -> None:
         """Publish the markers of a plan's escapes (replacing the previous ones)."""

@@ -13,9 +13,10 @@ from typing import cast, Dict, List, Literal, Sequence, Tuple
 
 from apf_dwa_planner.core import PlanResult
 from apf_dwa_planner.core import PlanStatus
+from apf_dwa_planner.ros.wire import status_message
+from apf_dwa_planner.ros.wire import StatusFields
 from diagnostic_msgs.msg import DiagnosticArray
 from diagnostic_msgs.msg import DiagnosticStatus
-from diagnostic_msgs.msg import KeyValue
 from std_msgs.msg import Header
 
 STATUS_NAME = 'apf_dwa_planner'
@@ -43,11 +44,11 @@ PATH_TRIGGERS: Tuple[Trigger, ...] = ('goal', 'replan', 'pose', 'cancel')
 KeyValues = Sequence[Tuple[str, str]]
 
 
-def status_array(header: Header, ok: bool, result: str, message: str,
-                 values: KeyValues, name: str = STATUS_NAME,
-                 hardware_id: str = '') -> DiagnosticArray:
+def status_record(header: Header, ok: bool, result: str, message: str,
+                  values: KeyValues, name: str = STATUS_NAME,
+                  hardware_id: str = '') -> StatusFields:
     """
-    Build the ``planning_status`` message: one ``DiagnosticStatus`` in an array.
+    Return the fields of a ``planning_status`` message: one ``DiagnosticStatus`` in an array.
 
     Parameters
     ----------
@@ -68,16 +69,34 @@ def status_array(header: Header, ok: bool, result: str, message: str,
 
     Returns
     -------
+    StatusFields
+        What :func:`~apf_dwa_planner.ros.wire.status_message` builds and
+        :func:`~apf_dwa_planner.ros.wire.status_bytes` serializes.
+
+    """
+    level = DiagnosticStatus.OK if ok else DiagnosticStatus.ERROR
+    level = level[0] if isinstance(level, bytes) else int(level)
+    pairs = (('result', result), *((str(k), str(v)) for k, v in values))
+    return StatusFields((int(header.stamp.sec), int(header.stamp.nanosec)), header.frame_id,
+                        level, name, message, hardware_id, pairs)
+
+
+def status_array(header: Header, ok: bool, result: str, message: str,
+                 values: KeyValues, name: str = STATUS_NAME,
+                 hardware_id: str = '') -> DiagnosticArray:
+    """
+    Build the ``planning_status`` message: one ``DiagnosticStatus`` in an array.
+
+    The message of :func:`status_record` (same parameters).
+
+    Returns
+    -------
     diagnostic_msgs.msg.DiagnosticArray
         The array with exactly one status.
 
     """
-    status = DiagnosticStatus(
-        level=DiagnosticStatus.OK if ok else DiagnosticStatus.ERROR,
-        name=name, message=message, hardware_id=hardware_id)
-    status.values = [KeyValue(key='result', value=result)] + [
-        KeyValue(key=str(k), value=str(v)) for k, v in values]
-    return DiagnosticArray(header=header, status=[status])
+    return status_message(status_record(header, ok, result, message, values, name,
+                                        hardware_id))
 
 
 def status_values(msg: DiagnosticArray) -> Dict[str, str]:
@@ -138,7 +157,7 @@ NO_MAP = 'none'
 def result_status(header: Header, result: PlanResult, note: str, trigger: Trigger,
                   start: Sequence[float], goal: Sequence[float], obstacles: int,
                   map_description: str = NO_MAP, map_stamp: str = NO_MAP,
-                  extra: KeyValues = ()) -> Tuple[DiagnosticArray, str]:
+                  extra: KeyValues = ()) -> Tuple[StatusFields, str]:
     """
     Build the status of a plan.
 
@@ -165,8 +184,8 @@ def result_status(header: Header, result: PlanResult, note: str, trigger: Trigge
 
     Returns
     -------
-    msg : diagnostic_msgs.msg.DiagnosticArray
-        The status.
+    status : StatusFields
+        The status (:func:`status_record`).
     line : str
         The log line, for example ``goal SUCCESS in 1.2 ms: reached the goal ...``.
 
@@ -189,12 +208,12 @@ def result_status(header: Header, result: PlanResult, note: str, trigger: Trigge
         ('map_stamp', map_stamp),
         *extra,
     ]
-    msg = status_array(header, result.success, code, message, values)
-    return msg, f'{trigger} {code} in {ms:.1f} ms: {message}'
+    status = status_record(header, result.success, code, message, values)
+    return status, f'{trigger} {code} in {ms:.1f} ms: {message}'
 
 
 def event_status(header: Header, code: ResultCode, message: str, method: str,
-                 trigger: Trigger, extra: KeyValues = ()) -> DiagnosticArray:
+                 trigger: Trigger, extra: KeyValues = ()) -> StatusFields:
     """
     Build the status of an answer without a plan: a refusal, an arrival, a cancel, no start.
 
@@ -215,18 +234,18 @@ def event_status(header: Header, code: ResultCode, message: str, method: str,
 
     Returns
     -------
-    diagnostic_msgs.msg.DiagnosticArray
-        The status, lengths ``nan`` and no plan's numbers.
+    StatusFields
+        The status (:func:`status_record`), lengths ``nan`` and no plan's numbers.
 
     """
     values = [('raw_length', 'nan'), ('optimized_length', 'nan'),
               ('planning_time_ms', '0.000'), ('iterations', '0'), ('escapes', '0'),
               ('method', method), ('trigger', trigger), *extra]
-    return status_array(header, code in OK_CODES, code, message, values)
+    return status_record(header, code in OK_CODES, code, message, values)
 
 
 def refusal_status(header: Header, code: ResultCode, reason: str, method: str,
-                   trigger: Trigger) -> Tuple[DiagnosticArray, str]:
+                   trigger: Trigger) -> Tuple[StatusFields, str]:
     """
     Build the status of a request refused before planning.
 
@@ -245,7 +264,7 @@ def refusal_status(header: Header, code: ResultCode, reason: str, method: str,
 
     Returns
     -------
-    msg : diagnostic_msgs.msg.DiagnosticArray
+    status : StatusFields
         The status (:func:`event_status`: lengths ``nan``, no ``start``, ``goal``,
         ``obstacles`` or ``map`` keys).
     line : str

@@ -1,5 +1,5 @@
 """
-Messages as serialized bytes: paths written and read, maps read, without an object per item.
+Messages as bytes: paths and statuses written and read, maps read, without an object per item.
 
 rclpy builds a message object per ``PoseStamped`` and converts each one to C when it
 publishes (about 12 us and 7 us a pose here), and a subscriber pays about 28 us a pose to
@@ -7,7 +7,9 @@ turn the bytes back into objects: most of a 300-pose path's round trip. Every po
 node's paths carries the path's header, so their serialized form repeats one block per pose
 with only the numbers changing; :func:`path_bytes` writes that form in one numpy pass, for
 ``Publisher.publish``, which takes serialized bytes as they are (rclpy's ``publish_raw``), and
-:func:`path_points` reads the points back from such bytes.
+:func:`path_points` reads the points back from such bytes. A ``planning_status`` is one
+``DiagnosticStatus`` of about 15 key/value strings: :func:`status_bytes` writes it and
+:func:`status_fields` reads it, with :mod:`struct`.
 
 The form is the one every ROS 2 middleware of Jazzy uses for these types: CDR (OMG XCDR
 version 1), little endian, a 4-byte encapsulation header, each primitive aligned to its size
@@ -28,12 +30,15 @@ from __future__ import annotations
 
 import array
 import struct
-from typing import Optional, Tuple
+from typing import List, NamedTuple, Optional, Sequence, Tuple
 
 from apf_dwa_planner.ros.conversions import path_from_msg
 from apf_dwa_planner.ros.conversions import path_orientations
 from apf_dwa_planner.ros.conversions import path_to_msg
 from apf_dwa_planner.ros.conversions import Stamp
+from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticStatus
+from diagnostic_msgs.msg import KeyValue
 from geometry_msgs.msg import Quaternion
 from nav_msgs.msg import OccupancyGrid
 from nav_msgs.msg import Path
@@ -49,6 +54,12 @@ ENCAPSULATION = b'\x00\x01\x00\x00'
 
 POSE_DOUBLES = 7
 """The ``float64`` of a ``geometry_msgs/Pose``: position x, y, z, orientation x, y, z, w."""
+
+_PADS = (b'', b'\x00\x00\x00', b'\x00\x00', b'\x00')
+"""The padding before a 4-aligned field, by the offset modulo 4."""
+
+_UINT32 = struct.Struct('<I')
+"""A ``uint32``, little endian (lengths of strings and sequences)."""
 
 
 def _pad(offset: int, alignment: int) -> bytes:
@@ -143,6 +154,21 @@ def _read_header(data: bytes, offset: int) -> Tuple[Stamp, bytes, int]:
     return (sec, nanosec), frame, offset + 12 + length
 
 
+def _head_and_count(data: bytes) -> Tuple[Stamp, bytes, int, int]:
+    """
+    Read a little-endian message's header and the sequence length after it.
+
+    Returns the stamp, the frame, the offset after the length (counted after the
+    encapsulation header) and the length; raises ``ValueError`` for big-endian CDR.
+    """
+    if data[:2] != ENCAPSULATION[:2]:
+        raise ValueError('not little-endian CDR')
+    stamp, frame, offset = _read_header(data, 0)
+    offset += -offset % 4
+    (count,) = _UINT32.unpack_from(data, len(ENCAPSULATION) + offset)
+    return stamp, frame, offset + 4, count
+
+
 def path_points(data: bytes) -> Tuple[Stamp, str, FloatArray]:
     """
     Read the stamp, frame and points of a serialized ``nav_msgs/Path``.
@@ -167,12 +193,7 @@ def path_points(data: bytes) -> Tuple[Stamp, str, FloatArray]:
 
     """
     try:
-        if data[:2] != ENCAPSULATION[:2]:
-            raise ValueError('not little-endian CDR')
-        stamp, frame, offset = _read_header(data, 0)
-        offset += -offset % 4
-        (n,) = struct.unpack_from('<I', data, len(ENCAPSULATION) + offset)
-        offset += 4
+        stamp, frame, offset, n = _head_and_count(data)
         first = _pose_head(offset, stamp, frame)
         head = _pose_head(0, stamp, frame)
         row = len(head) + 8 * POSE_DOUBLES
@@ -197,6 +218,142 @@ def path_points(data: bytes) -> Tuple[Stamp, str, FloatArray]:
         msg = deserialize_message(data, Path)
         return ((int(msg.header.stamp.sec), int(msg.header.stamp.nanosec)),
                 msg.header.frame_id, path_from_msg(msg))
+
+
+class StatusFields(NamedTuple):
+    """The fields of a ``planning_status`` message: one ``DiagnosticStatus`` in an array."""
+
+    stamp: Stamp
+    """The array's ``header.stamp``."""
+    frame: str
+    """Its ``header.frame_id``."""
+    level: int
+    """``DiagnosticStatus.level``."""
+    name: str
+    """``DiagnosticStatus.name``."""
+    message: str
+    """``DiagnosticStatus.message``."""
+    hardware_id: str
+    """``DiagnosticStatus.hardware_id``."""
+    values: Tuple[Tuple[str, str], ...]
+    """``DiagnosticStatus.values`` as (key, value) pairs, in order."""
+
+
+def _strings_bytes(texts: Sequence[str], offset: int) -> Tuple[bytes, int]:
+    """Serialize CDR strings one after another from ``offset``; return them and the end."""
+    parts = []
+    pack = _UINT32.pack
+    for text in texts:
+        data = text.encode('utf-8')
+        parts.append(_PADS[offset & 3])
+        offset += -offset % 4
+        parts.append(pack(len(data) + 1))
+        parts.append(data)
+        parts.append(b'\x00')
+        offset += 5 + len(data)
+    return b''.join(parts), offset
+
+
+def status_bytes(fields: StatusFields) -> bytes:
+    """
+    Serialize a ``diagnostic_msgs/DiagnosticArray`` holding one status, without building it.
+
+    rclpy builds an object per ``KeyValue`` and converts each to C when it publishes (about
+    30 and 47 us for a status of 15 keys, scratch measure), and a subscriber pays about 67 us
+    to turn the bytes back into objects; this writes the bytes in one pass.
+
+    Parameters
+    ----------
+    fields : StatusFields
+        The header and the one status.
+
+    Returns
+    -------
+    bytes
+        The message in CDR, for ``Publisher.publish``: deserialized, it holds these fields.
+
+    """
+    head = header_bytes(0, fields.stamp, fields.frame.encode('utf-8'))
+    head += _PADS[len(head) & 3] + _UINT32.pack(1) + bytes([fields.level])
+    texts, end = _strings_bytes((fields.name, fields.message, fields.hardware_id), len(head))
+    count = _PADS[end & 3] + _UINT32.pack(len(fields.values))
+    values, _ = _strings_bytes([t for pair in fields.values for t in pair],
+                               end + len(count))
+    return b''.join((ENCAPSULATION, head, texts, count, values))
+
+
+def status_message(fields: StatusFields) -> DiagnosticArray:
+    """Build the ``DiagnosticArray`` that :func:`status_bytes` serializes (one status)."""
+    header = Header(frame_id=fields.frame)
+    header.stamp.sec, header.stamp.nanosec = fields.stamp
+    status = DiagnosticStatus(level=bytes([fields.level]), name=fields.name,
+                              message=fields.message, hardware_id=fields.hardware_id)
+    status.values = [KeyValue(key=k, value=v) for k, v in fields.values]
+    return DiagnosticArray(header=header, status=[status])
+
+
+def _take_strings(data: bytes, offset: int, count: int) -> Tuple[List[str], int]:
+    """Read ``count`` CDR strings from ``offset`` of the payload; return them and the end."""
+    texts = []
+    unpack = _UINT32.unpack_from
+    start = len(ENCAPSULATION) + offset
+    for _ in range(count):
+        start += -start % 4                     # the 4-byte encapsulation keeps alignment
+        (length,) = unpack(data, start)
+        end = start + 4 + length
+        if length < 1 or end > len(data) or data[end - 1] != 0:
+            raise ValueError('truncated string')
+        texts.append(data[start + 4:end - 1].decode('utf-8'))
+        start = end
+    return texts, start - len(ENCAPSULATION)
+
+
+def status_fields(data: bytes) -> StatusFields:
+    """
+    Read the fields of a serialized ``planning_status`` (its first status).
+
+    Little-endian CDR is read here; anything else (big-endian CDR, bytes that do not parse)
+    is deserialized by rclpy instead, so every message is read right.
+
+    Parameters
+    ----------
+    data : bytes
+        The message as a raw subscription receives it.
+
+    Returns
+    -------
+    StatusFields
+        The header and the first status; an array without a status gives level 0, empty
+        strings and no values.
+
+    """
+    try:
+        stamp, frame, offset, count = _head_and_count(data)
+        if count == 0:
+            return StatusFields(stamp, frame.decode('utf-8'), 0, '', '', '', ())
+        level = data[len(ENCAPSULATION) + offset]
+        (name, message, hardware_id), offset = _take_strings(data, offset + 1, 3)
+        offset += -offset % 4
+        (n,) = _UINT32.unpack_from(data, len(ENCAPSULATION) + offset)
+        texts, _ = _take_strings(data, offset + 4, 2 * n)
+        values = list(zip(texts[0::2], texts[1::2]))
+        return StatusFields(stamp, frame.decode('utf-8'), level, name, message, hardware_id,
+                            tuple(values))
+    except (ValueError, IndexError, struct.error, UnicodeDecodeError):
+        msg = deserialize_message(data, DiagnosticArray)
+        return status_fields_of(msg)
+
+
+def status_fields_of(msg: DiagnosticArray) -> StatusFields:
+    """Return the :class:`StatusFields` of a ``DiagnosticArray`` message (its first status)."""
+    stamp = (int(msg.header.stamp.sec), int(msg.header.stamp.nanosec))
+    if not msg.status:
+        return StatusFields(stamp, msg.header.frame_id, 0, '', '', '', ())
+    first = msg.status[0]
+    # A byte field: rclpy gives bytes of length one.
+    level = first.level[0] if isinstance(first.level, bytes) else int(first.level)
+    return StatusFields(stamp, msg.header.frame_id, level, first.name, first.message,
+                        first.hardware_id, tuple((kv.key, kv.value) for kv in first.values))
 
 
 GRID_INFO_BYTES = 20
@@ -245,11 +402,12 @@ def occupancy_grid(data: bytes) -> OccupancyGrid:
 
 def wire_matches(frame_id: str) -> bool:
     """
-    Whether the middleware reads :func:`path_bytes` as the message :func:`path_to_msg` builds.
+    Whether the middleware reads our bytes as the message objects they stand for.
 
     Deserializes sample paths in ``frame_id`` (empty, one pose, several with a repeated
-    point and a final orientation) with rclpy and compares them with the message objects,
-    field by field.
+    point and a final orientation) and sample statuses (no values, several, empty and
+    non-ASCII strings, every length modulo 4) with rclpy and compares them with the message
+    objects of :func:`path_to_msg` and :func:`status_message`, field by field.
 
     Parameters
     ----------
@@ -268,8 +426,14 @@ def wire_matches(frame_id: str) -> bool:
     samples = [(np.zeros((0, 2)), None), (np.array([[1.5, -2.0]]), final),
                (np.array([[0.0, 0.0], [0.1, 0.0], [0.1, 0.0], [0.2, 0.3]]), final),
                (np.array([[0.0, 0.0], [-1.0, 0.5], [2.0, 1.0]]), None)]
+    statuses = [StatusFields((1712, 500), frame_id, 0, 'apf_dwa_planner', '', '', ()),
+                StatusFields((7, 8), frame_id, 2, 'n', 'a message: 1.5 m', 'hw',
+                             (('result', 'TIMEOUT'), ('', 'x'), ('ab', ''), ('abc', 'abcd'),
+                              ('r\u00e9sum\u00e9', '\u00b1 0.2 m')))]
     try:
         return all(deserialize_message(path_bytes(points, header, q), Path)
-                   == path_to_msg(points, header, q) for points, q in samples)
+                   == path_to_msg(points, header, q) for points, q in samples) and all(
+            deserialize_message(status_bytes(f), DiagnosticArray) == status_message(f)
+            and status_fields(status_bytes(f)) == f for f in statuses)
     except Exception:  # rclpy's deserializer raises its own error types
         return False
