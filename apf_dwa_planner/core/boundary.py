@@ -409,9 +409,11 @@ class BoundaryEscape:
                   motion: complex) -> bool:
         """Whether ``new`` repeats a followed point in the same direction of motion."""
         limit = 0.6 * self.step
-        for dx in (-1, 0, 1):
-            for dy in (-1, 0, 1):
-                for point, previous in visited.get((key[0] + dx, key[1] + dy), ()):
+        x, y = key
+        cell = visited.get
+        for cx in (x - 1, x, x + 1):
+            for cy in (y - 1, y, y + 1):
+                for point, previous in cell((cx, cy), ()):
                     if abs(point - new) < limit and (previous.conjugate() * motion).real > 0:
                         return True
         return False

@@ -228,15 +228,19 @@ def first_free(arcs: Sequence[Arc], start: float, turn: int, num_candidates: int
     k = math.ceil(position) if turn > 0 else math.floor(position)
     travelled = 0
     while travelled <= num_candidates:
-        arc = blocked_by(arcs, k * spacing)
-        if arc is None:
+        # The test of blocked_by, inlined: the offset of the first arc that holds the
+        # candidate is wrap_angle(angle - centre), which the jump needs.
+        angle = k * spacing
+        for centre, half_width in arcs:
+            offset = (angle - centre + math.pi) % TWO_PI - math.pi
+            half_width += ARC_SLACK
+            if abs(offset) < half_width:
+                break
+        else:
             return k % num_candidates
-        centre, half_width = arc
-        half_width += ARC_SLACK
         if half_width >= math.pi:
             return None
         # Jump to the first candidate strictly beyond the arc's edge in the scan direction.
-        offset = wrap_angle(k * spacing - centre)
         edge = (half_width - offset) if turn > 0 else (half_width + offset)
         jump = max(1, math.floor(edge / spacing) + 1)
         k += turn * jump

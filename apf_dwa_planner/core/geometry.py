@@ -227,18 +227,20 @@ def rectangle_frames(start: ComplexArray, end: ComplexArray
     delta = end - start
     length = np.abs(delta)
     tiny = length < _TINY
+    if not tiny.any():
+        # No zero-length segment: the plain division (what the masked one computes here).
+        return mid, cast(ComplexArray, np.conj(delta) / length), 0.5 * length
     with np.errstate(divide='ignore', invalid='ignore'):
         rotation = cast(ComplexArray, np.conj(delta) / np.where(tiny, 1.0, length))
-    if tiny.any():
-        # Scale by the larger component first so that even a subnormal delta has a
-        # direction (the plain division overflows); a zero-length segment rotates by 1.
-        small = delta[tiny]
-        scale = np.maximum(np.abs(small.real), np.abs(small.imag))
-        nonzero = scale > 0.0
-        safe = np.where(nonzero, scale, 1.0)
-        ux, uy = small.real / safe, small.imag / safe
-        norm = np.where(nonzero, np.hypot(ux, uy), 1.0)
-        rotation[tiny] = np.where(nonzero, (ux - 1j * uy) / norm, 1.0)
+    # Scale by the larger component first so that even a subnormal delta has a direction
+    # (the plain division overflows); a zero-length segment rotates by 1.
+    small = delta[tiny]
+    scale = np.maximum(np.abs(small.real), np.abs(small.imag))
+    nonzero = scale > 0.0
+    safe = np.where(nonzero, scale, 1.0)
+    ux, uy = small.real / safe, small.imag / safe
+    norm = np.where(nonzero, np.hypot(ux, uy), 1.0)
+    rotation[tiny] = np.where(nonzero, (ux - 1j * uy) / norm, 1.0)
     return mid, rotation, 0.5 * length
 
 
@@ -325,18 +327,18 @@ def rectangle_distance_in_frames(centres: ComplexArray, mid: ComplexArray,
     return fold_distance(local, half_length[:, None], half_width)
 
 
-def fan_clear(anchor: complex, targets: ComplexArray, centres: ComplexArray,
-              radii: FloatArray, half_width: float) -> BoolArray:
+def fan_clear(anchor: Union[complex, ComplexArray], targets: ComplexArray,
+              centres: ComplexArray, radii: FloatArray, half_width: float) -> BoolArray:
     """
     Apply the rectangle test (eqs. 7-14) to the segments from one point to many points.
 
     The lean form of :func:`segments_clear` for the shortening, which tests the shortcuts
-    from one anchor to many raw points at once.
+    from one anchor to many raw points at once (or the segments from as many anchors).
 
     Parameters
     ----------
-    anchor : complex
-        T_i as ``x + 1j * y`` in m.
+    anchor : complex, or ndarray of complex, shape (K,)
+        T_i as ``x + 1j * y`` in m: one for every target, or the start of each segment.
     targets : ndarray of complex, shape (K,)
         The points T_{i+k} in m.
     centres : ndarray of complex, shape (N,)
@@ -355,7 +357,8 @@ def fan_clear(anchor: complex, targets: ComplexArray, centres: ComplexArray,
     if len(centres) == 0 or len(targets) == 0:
         return np.ones(len(targets), dtype=bool)
     # The frames of segments_clear, computed the same way: the two tests agree bit for bit.
-    mid, rotation, half_length = rectangle_frames(np.full(len(targets), anchor), targets)
+    starts = anchor if isinstance(anchor, np.ndarray) else np.full(len(targets), anchor)
+    mid, rotation, half_length = rectangle_frames(starts, targets)
     d = rectangle_distance_in_frames(centres, mid, rotation, half_length, half_width)
     return cast(BoolArray, (d >= radii[None, :]).all(axis=1))
 

@@ -33,6 +33,21 @@ import numpy.typing as npt
 IntArray = npt.NDArray[np.intp]
 
 
+def nearest_surface(p: complex, discs: List[Tuple[complex, float]], horizon: float) -> float:
+    """
+    Distance in m from ``p`` to the nearest surface of ``discs``, at most ``horizon``.
+
+    ``p`` is a point in m, ``discs`` centres and radii in m; the result is
+    ``min(horizon, min_i(|p - c_i| - r_i))``, negative inside an obstacle.
+    """
+    best = horizon
+    for centre, radius in discs:
+        surface = abs(p - centre) - radius
+        if surface < best:
+            best = surface
+    return best
+
+
 def disc_arcs_pair(q: complex, discs: List[Tuple[complex, float]], length: float,
                    margin: float, long_length: float, long_margin: float
                    ) -> Tuple[List[Arc], List[Arc]]:
@@ -61,19 +76,24 @@ def disc_arcs_pair(q: complex, discs: List[Tuple[complex, float]], length: float
     Returns
     -------
     (list of (float, float), list of (float, float))
-        (centre angle, half-width) in rad of the blocked arcs of each step.
+        (centre angle, half-width) in rad of the blocked arcs of each step; one list, twice,
+        when both steps and margins are equal (computed once).
 
     """
     short: List[Arc] = []
-    long: List[Arc] = []
+    long: List[Arc] = short
+    steps = ((short, length, margin),)
+    if long_length != length or long_margin != margin:
+        long = []
+        steps = ((short, length, margin), (long, long_length, long_margin))
     for centre, radius in discs:
         offset = centre - q
         dist = abs(offset)
         if dist - radius - long_margin >= long_length:
             continue
         phi = math.atan2(offset.imag, offset.real)
-        for out, step, inflated in ((short, length, radius + margin),
-                                    (long, long_length, radius + long_margin)):
+        for out, step, extra in steps:
+            inflated = radius + extra
             if dist - inflated >= step:
                 continue
             if dist <= inflated:
@@ -90,6 +110,13 @@ def disc_arcs_pair(q: complex, discs: List[Tuple[complex, float]], length: float
 
 BLOCKED_WORK = 100_000
 """Points (or segments) times circles above which array questions look at nearby circles."""
+
+SMALL_QUERY = 256
+"""Points (or segments) times circles (of :data:`SMALL_LIST`) answered in Python, not numpy.
+
+The same answers at a tenth of the cost: ``abs`` of a complex number and ``numpy.hypot`` are
+both the C library's ``hypot``, a minimum does not round, and the rectangle test defers ties
+to the array test (:meth:`DiscField.segment_clear_of`)."""
 
 BLOCK = 32
 """Consecutive points (or segments) per block of :func:`_blocks`."""
@@ -230,12 +257,7 @@ class DiscField:
 
         Negative inside an obstacle. ``p`` must lie within ``skin`` of the list's anchor.
         """
-        best = self.reach
-        for centre, radius in self.near:
-            surface = abs(p - centre) - radius
-            if surface < best:
-                best = surface
-        return best
+        return nearest_surface(p, self.near, self.reach)
 
     def nearest(self, p: complex) -> Tuple[float, complex]:
         """
@@ -378,6 +400,10 @@ class DiscField:
 
         """
         points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        discs = self._discs
+        if discs and len(points) * len(discs) <= SMALL_QUERY:      # see SMALL_QUERY
+            return np.array([nearest_surface(complex(x, y), discs, math.inf)
+                             for x, y in points.tolist()], dtype=np.float64)
         if exact_below is None or len(points) * len(self.obstacles) < BLOCKED_WORK:
             return surface_distance(points, self.obstacles)
         out = np.empty(len(points))
@@ -449,6 +475,12 @@ class DiscField:
         """
         start = np.asarray(start, dtype=np.float64).reshape(-1, 2)
         end = np.asarray(end, dtype=np.float64).reshape(-1, 2)
+        discs = self._discs
+        if discs and len(start) == len(end) and len(start) * len(discs) <= SMALL_QUERY:
+            return np.array([self.segment_clear_of(discs, complex(ax, ay), complex(bx, by),
+                                                   margin)
+                             for (ax, ay), (bx, by) in zip(start.tolist(), end.tolist())],
+                            dtype=bool)
         if len(start) != len(end) or len(start) * len(self.obstacles) < BLOCKED_WORK:
             return segments_clear(start, end, self.obstacles, margin)
         out = np.empty(len(start), dtype=bool)

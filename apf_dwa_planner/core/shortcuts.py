@@ -9,7 +9,7 @@ map's (:class:`~apf_dwa_planner.core.mapshortcuts.GridShortcuts`).
 from __future__ import annotations
 
 import math
-from typing import List, Tuple
+from typing import List, Optional, Tuple
 
 from apf_dwa_planner.core.geometry import BoolArray
 from apf_dwa_planner.core.geometry import ComplexArray
@@ -67,6 +67,23 @@ class DiscShortcuts:
                 out[start:start + _FAN_CHUNK] = fan_clear(anchor, chunk, self.centres[near],
                                                           self.radii[near], self.margin)
         return out
+
+    def fan_rows(self, anchors: ComplexArray, targets: ComplexArray) -> Optional[BoolArray]:
+        """
+        Which shortcuts ``anchors[i] -> targets[k]`` pass, shape (A, K), in one test.
+
+        Row ``i`` is :meth:`fan` of ``anchors[i]`` where every such fan is small (tested at
+        once, not in chunks): the segments of all rows go through one :func:`fan_clear`, and
+        each segment's answer is computed as in its own fan. ``None`` for larger fans.
+        """
+        if len(self.radii) == 0 or len(targets) * len(self.radii) > _SMALL_FAN:
+            return None
+        count = len(targets)
+        if count == 0 or len(anchors) == 0:
+            return np.ones((len(anchors), count), dtype=bool)
+        clear = fan_clear(np.repeat(anchors, count), np.tile(targets, len(anchors)),
+                          self.centres, self.radii, self.margin)
+        return clear.reshape(len(anchors), count)
 
     def _by_the_cone(self, anchor: complex, chunk: ComplexArray, near: BoolArray) -> BoolArray:
         """

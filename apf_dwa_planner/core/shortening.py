@@ -234,6 +234,12 @@ def _fans(discs: Shortcuts, anchors: ComplexArray, targets: ComplexArray,
     if fans is not None:
         _check(deadline)
         return fans(anchors, targets)
+    fan_rows = getattr(discs, 'fan_rows', None)
+    if fan_rows is not None:
+        _check(deadline)
+        clear = fan_rows(anchors, targets)
+        if clear is not None:
+            return clear
     rows = []
     for anchor in anchors:
         _check(deadline)
