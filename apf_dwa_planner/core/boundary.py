@@ -135,6 +135,8 @@ class BoundaryEscape:
         self.goal, self.step, self.margin = walker.goal, walker.step, walker.margin
         self.bounds = walker.bounds
         self.directions, self.num_candidates = walker.directions, walker.num_candidates
+        # The candidates' offsets from the robot (m), the same products at every hit point.
+        self.offsets: ComplexArray = self.step * np.array(self.directions, dtype=np.complex128)
         self.bug = False
         self.progress = math.inf
 
@@ -200,7 +202,7 @@ class BoundaryEscape:
         world): the score then sees which way the obstacle ends sooner. Where no direction
         is free that far, the step's own feasibility is used.
         """
-        offsets: ComplexArray = self.step * np.array(self.directions, dtype=np.complex128)
+        offsets = self.offsets
         candidates: ComplexArray = q + offsets
         horizon = self.config.dist_max
         far = (self.field.blocked_arcs(q, horizon, self.margin)

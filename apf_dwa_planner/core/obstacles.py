@@ -111,12 +111,13 @@ def disc_arcs_pair(q: complex, discs: List[Tuple[complex, float]], length: float
 BLOCKED_WORK = 100_000
 """Points (or segments) times circles above which array questions look at nearby circles."""
 
-SMALL_QUERY = 256
+SMALL_QUERY = 64
 """Points (or segments) times circles (of :data:`SMALL_LIST`) answered in Python, not numpy.
 
-The same answers at a tenth of the cost: ``abs`` of a complex number and ``numpy.hypot`` are
-both the C library's ``hypot``, a minimum does not round, and the rectangle test defers ties
-to the array test (:meth:`DiscField.segment_clear_of`)."""
+The same answers at a third to a quarter of the cost for one point or segment (numpy's fixed
+cost per call is some 15-55 us): ``abs`` of a complex number and ``numpy.hypot`` are both the
+C library's ``hypot``, a minimum does not round, and the rectangle test defers ties to the
+array test (:meth:`DiscField.segment_clear_of`)."""
 
 BLOCK = 32
 """Consecutive points (or segments) per block of :func:`_blocks`."""

@@ -353,7 +353,7 @@ def shorten_path(path: FloatArray, obstacles: Obstacles, safety_margin: float,
     kept = path[drop_pockets(points, spans, discs, deadline)] \
         if spans and mode != 'optimal' else path
     seed = kept[shortcut_indices(kept, field, safety_margin,
-                                 'farthest' if mode == 'taut' else mode, deadline)]
+                                 'farthest' if mode == 'taut' else mode, deadline, discs)]
     if mode != 'taut' or len(seed) <= 2:
         return seed
     _check(deadline)
