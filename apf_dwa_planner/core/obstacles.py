@@ -82,7 +82,7 @@ def disc_arcs_pair(q: complex, discs: List[Tuple[complex, float]], length: float
     """
     short: List[Arc] = []
     long: List[Arc] = short
-    steps = ((short, length, margin),)
+    steps: Tuple[Tuple[List[Arc], float, float], ...] = ((short, length, margin),)
     if long_length != length or long_margin != margin:
         long = []
         steps = ((short, length, margin), (long, long_length, long_margin))
