@@ -242,7 +242,9 @@ def first_free(arcs: Sequence[Arc], start: float, turn: int, num_candidates: int
             return None
         # Jump to the first candidate strictly beyond the arc's edge in the scan direction.
         edge = (half_width - offset) if turn > 0 else (half_width + offset)
-        jump = max(1, math.floor(edge / spacing) + 1)
+        jump = math.floor(edge / spacing) + 1
+        if jump < 1:
+            jump = 1
         k += turn * jump
         travelled += jump
     return None
