@@ -126,8 +126,9 @@ SMALL_LIST = 64
 """Circles up to which :meth:`DiscField.update` builds its list in plain Python.
 
 A numpy pass costs some 30 us a rebuild whatever the count (about 20 rebuilds a plan);
-a Python pass over a few dozen circles, a few microseconds. Both keep the same circles in
-the same (index) order: ``abs`` of a complex number is ``hypot`` in both.
+a Python pass over a few dozen circles, a few microseconds. Both keep the circles in index
+order; numpy's ``abs`` of a complex array may differ from Python's in the last bit, which
+moves only a circle at the list's edge, ``skin`` beyond any answer's reach.
 """
 
 

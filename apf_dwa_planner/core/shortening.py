@@ -228,7 +228,9 @@ def _fans(discs: Shortcuts, anchors: ComplexArray, targets: ComplexArray,
 
     A tester with a ``fans`` method (a map's,
     :meth:`~apf_dwa_planner.core.mapshortcuts.GridShortcuts.fans`) answers them all in one
-    call, with the answers of its fans one anchor at a time; the others fan by anchor.
+    call, with the answers of its fans one anchor at a time; the circles' tester answers
+    small fans in one test too (:meth:`~apf_dwa_planner.core.shortcuts.DiscShortcuts.
+    fan_rows`, the same answers); the rest fan by anchor.
     """
     fans = getattr(discs, 'fans', None)
     if fans is not None:
