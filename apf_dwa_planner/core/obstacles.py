@@ -128,7 +128,7 @@ SMALL_LIST = 64
 A numpy pass costs some 30 us a rebuild whatever the count (about 20 rebuilds a plan);
 a Python pass over a few dozen circles, a few microseconds. Both keep the circles in index
 order; numpy's ``abs`` of a complex array may differ from Python's in the last bit, which
-moves only a circle at the list's edge, ``skin`` beyond any answer's reach.
+moves only a circle on the list's edge, about ``reach`` or more from every point queried.
 """
 
 
