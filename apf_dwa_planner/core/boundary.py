@@ -135,6 +135,8 @@ class BoundaryEscape:
         self.goal, self.step, self.margin = walker.goal, walker.step, walker.margin
         self.bounds = walker.bounds
         self.directions, self.num_candidates = walker.directions, walker.num_candidates
+        # The candidates' offsets from the robot (m), the same products at every hit point.
+        self.offsets: ComplexArray = self.step * np.array(self.directions, dtype=np.complex128)
         self.bug = False
         self.progress = math.inf
 
@@ -200,7 +202,7 @@ class BoundaryEscape:
         world): the score then sees which way the obstacle ends sooner. Where no direction
         is free that far, the step's own feasibility is used.
         """
-        offsets: ComplexArray = self.step * np.array(self.directions, dtype=np.complex128)
+        offsets = self.offsets
         candidates: ComplexArray = q + offsets
         horizon = self.config.dist_max
         far = (self.field.blocked_arcs(q, horizon, self.margin)
@@ -409,9 +411,11 @@ class BoundaryEscape:
                   motion: complex) -> bool:
         """Whether ``new`` repeats a followed point in the same direction of motion."""
         limit = 0.6 * self.step
-        for dx in (-1, 0, 1):
-            for dy in (-1, 0, 1):
-                for point, previous in visited.get((key[0] + dx, key[1] + dy), ()):
+        x, y = key
+        cell = visited.get
+        for cx in (x - 1, x, x + 1):
+            for cy in (y - 1, y, y + 1):
+                for point, previous in cell((cx, cy), ()):
                     if abs(point - new) < limit and (previous.conjugate() * motion).real > 0:
                         return True
         return False

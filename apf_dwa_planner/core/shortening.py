@@ -228,12 +228,20 @@ def _fans(discs: Shortcuts, anchors: ComplexArray, targets: ComplexArray,
 
     A tester with a ``fans`` method (a map's,
     :meth:`~apf_dwa_planner.core.mapshortcuts.GridShortcuts.fans`) answers them all in one
-    call, with the answers of its fans one anchor at a time; the others fan by anchor.
+    call, with the answers of its fans one anchor at a time; the circles' tester answers
+    small fans in one test too (:meth:`~apf_dwa_planner.core.shortcuts.DiscShortcuts.
+    fan_rows`, the same answers); the rest fan by anchor.
     """
     fans = getattr(discs, 'fans', None)
     if fans is not None:
         _check(deadline)
         return fans(anchors, targets)
+    fan_rows = getattr(discs, 'fan_rows', None)
+    if fan_rows is not None:
+        _check(deadline)
+        clear = fan_rows(anchors, targets)
+        if clear is not None:
+            return clear
     rows = []
     for anchor in anchors:
         _check(deadline)
@@ -347,7 +355,7 @@ def shorten_path(path: FloatArray, obstacles: Obstacles, safety_margin: float,
     kept = path[drop_pockets(points, spans, discs, deadline)] \
         if spans and mode != 'optimal' else path
     seed = kept[shortcut_indices(kept, field, safety_margin,
-                                 'farthest' if mode == 'taut' else mode, deadline)]
+                                 'farthest' if mode == 'taut' else mode, deadline, discs)]
     if mode != 'taut' or len(seed) <= 2:
         return seed
     _check(deadline)
