@@ -288,7 +288,7 @@ class MapSegments:
         self.origin, self.to_map, self.to_world = origin, to_map, to_world
         self.table = table if table is not None else boundary_cells(boundary, h, to_world,
                                                                     origin)
-        self._top = np.array([self.cols - 0.5, self.rows - 0.5])       # frame's far side
+        self._top = np.array([[self.cols - 0.5], [self.rows - 0.5]])   # frame's far side
         self._edge = np.array([self.cols - 1.0, self.rows - 1.0])      # map's far side
 
     def _samples(self, a: ComplexArray, d: ComplexArray, counts: IntArray, stride: int = 1,
@@ -301,11 +301,12 @@ class MapSegments:
 
         Returns
         -------
-        uv : ndarray, shape (N, 2)
-            The samples (column and row coordinates); moved onto the frame unless ``keep``.
+        uv : ndarray, shape (2, N)
+            The samples (column coordinates, then row coordinates); moved onto the frame
+            unless ``keep``.
         first : ndarray of int, shape (S,)
             The index of each segment's first sample.
-        cell : ndarray of int, shape (N, 2)
+        cell : ndarray of int, shape (2, N)
             Every sample's framed cell (column, row), that of the point moved onto the frame.
         within : bool
             Whether every sample lies in the map's rectangle, by its segment's end points
@@ -328,11 +329,12 @@ class MapSegments:
         if stride > 1:
             share *= stride
         share /= np.maximum(counts - 1, 1).repeat(n)
-        # Both coordinates at once (a complex array is its (real, imag) pairs in memory),
-        # each with the same operations as alone: a.real + d.real * t.
-        uv = d.view(np.float64).reshape(-1, 2).repeat(n, axis=0)
-        uv *= share[:, None]
-        uv += ours.repeat(n, axis=0)
+        # Both coordinates at once, as two rows (a complex array is its (real, imag) pairs
+        # in memory: their transpose), each with the same operations as alone:
+        # a.real + d.real * t. Rows keep every operation on contiguous runs of samples.
+        uv = d.view(np.float64).reshape(-1, 2).T.repeat(n, axis=1)
+        uv *= share
+        uv += ours.T.repeat(n, axis=1)
         if within:
             return uv, first, uv.astype(np.intp), keep
         if not keep:
@@ -341,9 +343,9 @@ class MapSegments:
         return uv, first, np.minimum(np.maximum(uv, 0.0), self._top).astype(np.intp), False
 
     def _flat(self, cell: IntArray) -> IntArray:
-        """Return the flat indices of framed cells (column, row)."""
-        flat = cell[:, 1] * self.cols
-        flat += cell[:, 0]
+        """Return the flat indices of framed cells (column, row), shape (2, N)."""
+        flat = cell[1] * self.cols
+        flat += cell[0]
         return flat
 
     def _lowest(self, a: ComplexArray, d: ComplexArray, counts: IntArray, bar: float
@@ -411,15 +413,15 @@ class MapSegments:
         flat = self._flat(cell)
         part = uv - cell
         part -= 0.5
-        lower = self.distance[flat] - h * np.hypot(part[:, 0], part[:, 1])
+        lower = self.distance[flat] - h * np.hypot(part[0], part[1])
         lower -= r
         lower -= self.rounding
         # The distance to the nearest occupied centre, in cells (times h less r: the upper).
-        near = np.hypot(uv[:, 0] - self.nearest_col[flat] - 0.5,
-                        uv[:, 1] - self.nearest_row[flat] - 0.5)
+        near = np.hypot(uv[0] - self.nearest_col[flat] - 0.5,
+                        uv[1] - self.nearest_row[flat] - 0.5)
         if not within:
             # Off the map (its rectangle, framed cells 1 to C - 2) is occupied.
-            off = (uv < 1.0).any(axis=1) | (uv > self._edge).any(axis=1)
+            off = (uv < 1.0).any(axis=0) | (uv > self._edge[:, None]).any(axis=0)
             lower[off] = near[off] = -math.inf
         gaps = h * length / np.maximum(counts - 1, 1)
         lower -= (0.5 * gaps).repeat(counts)                      # less half the spacing
@@ -434,7 +436,7 @@ class MapSegments:
         weak = weak[mine]
         segment = (keep.cumsum() - 1)[owner[mine]]
         reach = (margin + 0.5 * h + r) / h + math.sqrt(0.5)
-        clear[open_] = segments_exact(starts[open_], ends[open_], segment, cell[weak], reach,
+        clear[open_] = segments_exact(starts[open_], ends[open_], segment, cell[:, weak].T, reach,
                                       self.boundary, h, r, margin, self.to_world, self.origin,
                                       self.table)
         return clear

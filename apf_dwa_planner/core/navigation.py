@@ -140,6 +140,8 @@ class NavigationEscape:
         # The last leave: its index on the raw path, the rest of its route from there (the
         # leave's corner first, the goal last) and that rest's length in m.
         self.left: Optional[Tuple[int, List[complex], float]] = None
+        # The last cells next to a point that _sources found: their grid, point and cells.
+        self._entered: Optional[Tuple[Grid, complex, List[Cell]]] = None
 
     @property
     def fallback(self) -> Fallback:
@@ -214,8 +216,22 @@ class NavigationEscape:
         return Navigation(grid, targets, self.path.check_time)
 
     def _sources(self, navigation: Navigation, q: complex) -> List[Cell]:
-        """Cells next to ``q``, joined to it by a clear segment, from which the goal is reached."""
-        return navigation.reach(self._entry_cells(navigation.grid, q))
+        """
+        Cells next to ``q``, joined to it by a clear segment, from which the goal is reached.
+
+        The last cells next to ``q`` are remembered: an escape asks again for the same point
+        (the same object, the raw path's last) on the same grid where the cut back moved
+        nothing, and they depend on the grid and the point alone. Which of them are reached
+        is asked of the flood every time (it may have grown since).
+        """
+        grid = navigation.grid
+        last = self._entered
+        if last is not None and last[0] is grid and last[1] is q:
+            cells = last[2]
+        else:
+            cells = self._entry_cells(grid, q)
+            self._entered = (grid, q, cells)
+        return navigation.reach(list(cells))
 
     def _navigation_from(self, q: complex) -> Optional[Tuple[Navigation, List[Cell]]]:
         """

@@ -100,7 +100,10 @@ class Flood:
                  octagonal: bool = False) -> None:
         self.rows, self.cols = free.shape
         framed = _framed(free)
-        self._steps = _steps(framed)
+        # Offsets as a column: a wave's cells are the frontier moved by each offset in turn,
+        # one contiguous row of the frontier's length per offset (the cells' order does not
+        # matter: a wave is the set of cells it enters).
+        self._steps = _steps(framed)[:, None]
         self._straight = self._steps[[1, 3, 4, 6]] if octagonal else self._steps
         self._octagonal = octagonal
         self._open = framed.reshape(-1)             # free and not reached yet
@@ -162,7 +165,7 @@ class Flood:
             if deadline is not None and wave % 16 == 0:
                 deadline()
             along = octagonal and wave % 2 == 0
-            ahead = (frontier[:, None] + (straight if along else steps)).ravel()
+            ahead = ((straight if along else steps) + frontier).ravel()
             frontier = ahead[unseen[ahead]]
             if not along:
                 if len(frontier) > len(self._order):
