@@ -186,8 +186,8 @@ def segments_exact(starts: ComplexArray, ends: ComplexArray, segment: IntArray,
         The segments in m.
     segment : ndarray of int, shape (W,)
         Segment of every weak sample, non-decreasing, the samples of a segment in order.
-    cells : ndarray of int, shape (W, 2)
-        Framed cell (column, row) of every weak sample.
+    cells : ndarray of int, shape (2, W)
+        Framed cell of every weak sample: columns, then rows.
     reach : float
         Distance in cells from a weak sample's cell within which a disc's centre must lie
         to fail the test near it.
@@ -215,21 +215,21 @@ def segments_exact(starts: ComplexArray, ends: ComplexArray, segment: IntArray,
     box = np.flatnonzero((np.arange(len(segment)) - first[segment]) % CHUNK == 0)
     n_rows, n_cols = boundary.shape
     grow = int(math.ceil(reach))
-    lo = np.minimum.reduceat(cells, box)
+    lo = np.minimum.reduceat(cells, box, axis=1)
     lo -= grow
     np.maximum(lo, 0, out=lo)
-    hi = np.maximum.reduceat(cells, box)
+    hi = np.maximum.reduceat(cells, box, axis=1)
     hi += grow
-    np.minimum(hi, (n_cols - 1, n_rows - 1), out=hi)
+    np.minimum(hi, ((n_cols - 1,), (n_rows - 1,)), out=hi)
     # The boundary cells of a box, row by row: the run of ``flat`` (sorted) between the
     # row's first and last cell in the box, the same cells in the same order as a scan of
     # the box would find.
-    owner, down = _ranges(hi[:, 1] - lo[:, 1] + 1)
-    line = lo[owner]
-    line[:, 1] += down
-    line[:, 1] *= n_cols
-    begin = np.searchsorted(flat, line[:, 1] + line[:, 0])
-    sizes = np.searchsorted(flat, line[:, 1] + hi[owner, 0], 'right') - begin
+    owner, down = _ranges(hi[1] - lo[1] + 1)
+    line = lo[1][owner]
+    line += down
+    line *= n_cols
+    begin = np.searchsorted(flat, line + lo[0][owner])
+    sizes = np.searchsorted(flat, line + hi[0][owner], 'right') - begin
     which, place = _ranges(sizes)
     if len(which) == 0:
         return clear
@@ -436,7 +436,7 @@ class MapSegments:
         weak = weak[mine]
         segment = (keep.cumsum() - 1)[owner[mine]]
         reach = (margin + 0.5 * h + r) / h + math.sqrt(0.5)
-        clear[open_] = segments_exact(starts[open_], ends[open_], segment, cell[:, weak].T, reach,
+        clear[open_] = segments_exact(starts[open_], ends[open_], segment, cell[:, weak], reach,
                                       self.boundary, h, r, margin, self.to_world, self.origin,
                                       self.table)
         return clear

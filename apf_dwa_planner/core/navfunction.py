@@ -21,7 +21,6 @@ from apf_dwa_planner.core.field import Shortcuts
 from apf_dwa_planner.core.geometry import BoolArray
 from apf_dwa_planner.core.geometry import ComplexArray
 from apf_dwa_planner.core.geometry import FloatArray
-from apf_dwa_planner.core.waves import cell_path
 from apf_dwa_planner.core.waves import Flood
 import numpy as np
 
@@ -117,7 +116,7 @@ class Navigation:
 
     def descent(self, source: Cell) -> List[Cell]:
         """Cells from a reached ``source`` down to a target (steepest descent of the waves)."""
-        return cell_path(self.flood.waves, source)[::-1]
+        return self.flood.path(source)[::-1]
 
 
 def pull(grid: Grid, polyline: List[complex], deadline: Callable[[], None]) -> List[int]:

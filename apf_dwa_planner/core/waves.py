@@ -130,6 +130,12 @@ class Flood:
         """Waves at cells given by rows and columns (-1 where not reached)."""
         return self._dist[(rows + 1) * (self.cols + 2) + cols + 1]
 
+    def path(self, target: Tuple[int, int]) -> List[Tuple[int, int]]:
+        """:func:`cell_path` of the flood's waves to ``target`` (the same cells, no copy)."""
+        width = self.cols + 2
+        return _cells(_walk_down(self._dist, width, int(_flat([target], self.cols)[0])),
+                      width)
+
     def grow(self, targets: Optional[List[Tuple[int, int]]] = None,
              until: Optional[int] = None,
              deadline: Optional[Callable[[], None]] = None) -> None:
@@ -285,18 +291,38 @@ def sealed(free: BoolArray, cell: Tuple[int, int],
                 or (waves[:, 0] >= 0).any() or (waves[:, -1] >= 0).any())
 
 
+def _walk_down(dist: npt.NDArray[np.integer], width: int, at: int) -> List[int]:
+    """
+    Flat cells from ``at`` down the waves of a framed grid to a source (``at`` first).
+
+    ``dist`` holds the waves of a grid framed by a ring of ``-1``, flat (C-contiguous), rows
+    of ``width``: a neighbour on the ring is never a wave lower, so no bounds are checked.
+    The first neighbour (in the order of :data:`_NEIGHBOURS`) one wave lower is taken.
+    """
+    steps = [dr * width + dc for dr, dc in _NEIGHBOURS]
+    wave = memoryview(dist)                     # its items are Python ints
+    path = [at]
+    here = wave[at]
+    while here > 0:
+        below = here - 1
+        for step in steps:
+            if wave[at + step] == below:
+                at += step
+                break
+        here = wave[at]
+        path.append(at)
+    return path
+
+
 def cell_path(dist: npt.NDArray[np.int32], target: Tuple[int, int]) -> List[Tuple[int, int]]:
     """Cells from a source to ``target`` down the wavefront distances (target last)."""
-    rows, cols = dist.shape
-    wave = dist.item                            # a Python int: cheaper than a numpy scalar
-    path = [target]
-    row, col = target
-    while wave(row, col) > 0:
-        below = wave(row, col) - 1
-        for dr, dc in _NEIGHBOURS:
-            r, c = row + dr, col + dc
-            if 0 <= r < rows and 0 <= c < cols and wave(r, c) == below:
-                row, col = r, c
-                break
-        path.append((row, col))
-    return path[::-1]
+    framed = np.full((dist.shape[0] + 2, dist.shape[1] + 2), -1, dtype=np.int64)
+    framed[1:-1, 1:-1] = dist
+    return _cells(_walk_down(framed.reshape(-1), framed.shape[1], _flat([target],
+                                                                      dist.shape[1])[0]),
+                  framed.shape[1])
+
+
+def _cells(flat: List[int], width: int) -> List[Tuple[int, int]]:
+    """Rows and columns of the plain grid of a walk's framed flat cells, in reverse order."""
+    return [(at // width - 1, at % width - 1) for at in reversed(flat)]
