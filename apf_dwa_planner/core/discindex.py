@@ -3,6 +3,7 @@ The inflated discs of the taut pull (:mod:`~apf_dwa_planner.core.taut`) and thei
 
 :class:`DiscIndex` answers which discs cut a polyline and how deep; the distances from
 centres to the pieces of a polyline are measured here for it and for the seed's sides.
+:class:`DiscList` is a list of discs that holds them as arrays too (:func:`disc_arrays`).
 Points and centres are complex numbers ``x + 1j * y`` in m.
 """
 
@@ -14,6 +15,31 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 import numpy.typing as npt
+
+
+class DiscList(List[Tuple[complex, float]]):
+    """
+    A list of discs (centres and radii in m) that holds the same numbers as arrays too.
+
+    ``centres`` (complex) and ``radii`` are the list's values in its order, the same bits,
+    so that the taut pull takes the thousands of a map's discs without reading the list
+    back a tuple at a time (:func:`disc_arrays`). Made whole and not changed after.
+    """
+
+    def __init__(self, discs: List[Tuple[complex, float]],
+                 centres: npt.NDArray[np.complex128], radii: npt.NDArray[np.float64]) -> None:
+        super().__init__(discs)
+        self.centres = centres
+        self.radii = radii
+
+
+def disc_arrays(discs: Sequence[Tuple[complex, float]]
+                ) -> Tuple[npt.NDArray[np.complex128], npt.NDArray[np.float64]]:
+    """Return the centres and radii of discs as arrays: a :class:`DiscList`'s own, else read."""
+    if isinstance(discs, DiscList):
+        return discs.centres, discs.radii
+    return (np.array([c for c, _ in discs], dtype=np.complex128),
+            np.array([r for _, r in discs], dtype=np.float64))
 
 
 class DiscIndex:

@@ -3,7 +3,7 @@ The shortening's questions on a map: fans of shortcuts, single segments, a final
 
 :class:`GridShortcuts` is the tester of a :class:`~apf_dwa_planner.core.gridfield.GridField`
 (``field.shortcut_tester(margin)``); :func:`discs_in_box` lists the map's discs round a path
-for the taut pull.
+for the taut pull, as a :class:`~apf_dwa_planner.core.discindex.DiscList`.
 """
 
 from __future__ import annotations
@@ -11,6 +11,8 @@ from __future__ import annotations
 import math
 from typing import List, Tuple, TYPE_CHECKING
 
+from apf_dwa_planner.core.discindex import disc_arrays
+from apf_dwa_planner.core.discindex import DiscList
 from apf_dwa_planner.core.geometry import BoolArray
 from apf_dwa_planner.core.geometry import ComplexArray
 from apf_dwa_planner.core.geometry import FloatArray
@@ -64,10 +66,19 @@ class GridShortcuts(DiscShortcuts):
         return clear
 
     def keep_near(self, points: List[complex], slack: float) -> None:
-        """List the circles and the map's discs within ``slack`` of the box of ``points``."""
+        """
+        List the circles and the map's discs within ``slack`` of the box of ``points``.
+
+        The list is a :class:`~apf_dwa_planner.core.discindex.DiscList`: the circles' discs,
+        then the map's, also as arrays.
+        """
         super().keep_near(points, slack)
+        circle_centres, circle_radii = disc_arrays(self.listed)     # a new list every call
         centres, radii = discs_in_box(self.field, np.array(points), slack)
-        self.listed.extend(zip(centres.tolist(), radii.tolist()))   # a new list every call
+        listed = DiscList(self.listed, np.concatenate([circle_centres, centres]),
+                          np.concatenate([circle_radii, radii]))
+        listed.extend(zip(centres.tolist(), radii.tolist()))
+        self.listed = listed
 
     def verify(self, path: FloatArray) -> bool:
         """Whether every segment of ``path`` keeps the margin from the map and the circles."""

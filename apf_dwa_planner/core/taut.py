@@ -24,6 +24,7 @@ import math
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 from apf_dwa_planner.core.discindex import _piece_distances
+from apf_dwa_planner.core.discindex import disc_arrays
 from apf_dwa_planner.core.discindex import DiscIndex
 from apf_dwa_planner.core.discindex import segment_distances
 import numpy as np
@@ -389,7 +390,7 @@ def taut_path(vertices: Sequence[complex], discs: Sequence[Tuple[complex, float]
     vertices : sequence of complex
         A polyline from start to goal (m) whose segments keep ``margin`` from the discs.
     discs : sequence of (complex, float)
-        Obstacles that matter: centres and radii in m (not inflated).
+        Obstacles that matter: centres and radii in m (not inflated; :func:`disc_arrays`).
     margin : float
         ``safety_margin`` in m.
     deadline : callable, optional
@@ -410,8 +411,8 @@ def taut_path(vertices: Sequence[complex], discs: Sequence[Tuple[complex, float]
     """
     if len(vertices) <= 2:
         return list(vertices)
-    centres = np.array([c for c, _ in discs], dtype=np.complex128)
-    radii = np.array([r for _, r in discs], dtype=np.float64) + margin
+    centres, radii = disc_arrays(discs)
+    radii = radii + margin
     # The slack, where the start and the goal leave room for it (the goal may lie on the
     # margin itself).
     room = np.minimum(np.abs(centres - vertices[0]), np.abs(centres - vertices[-1])) - radii

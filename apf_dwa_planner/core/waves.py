@@ -300,7 +300,7 @@ def _walk_down(dist: npt.NDArray[np.integer], width: int, at: int) -> List[int]:
     The first neighbour (in the order of :data:`_NEIGHBOURS`) one wave lower is taken.
     """
     steps = [dr * width + dc for dr, dc in _NEIGHBOURS]
-    wave = memoryview(dist)                     # its items are Python ints
+    wave = dist.data                            # a memoryview: its items are Python ints
     path = [at]
     here = wave[at]
     while here > 0:
@@ -318,9 +318,8 @@ def cell_path(dist: npt.NDArray[np.int32], target: Tuple[int, int]) -> List[Tupl
     """Cells from a source to ``target`` down the wavefront distances (target last)."""
     framed = np.full((dist.shape[0] + 2, dist.shape[1] + 2), -1, dtype=np.int64)
     framed[1:-1, 1:-1] = dist
-    return _cells(_walk_down(framed.reshape(-1), framed.shape[1], _flat([target],
-                                                                      dist.shape[1])[0]),
-                  framed.shape[1])
+    start = int(_flat([target], dist.shape[1])[0])
+    return _cells(_walk_down(framed.reshape(-1), framed.shape[1], start), framed.shape[1])
 
 
 def _cells(flat: List[int], width: int) -> List[Tuple[int, int]]:
