@@ -66,6 +66,9 @@ class DiscIndex:
     PLAIN = 16
     """Up to this many vertices :meth:`deepest` works in plain Python (with few discs)."""
 
+    TABLE = 16
+    """Buckets per disc up to which the index keeps where every bucket begins."""
+
     def __init__(self, centres: npt.NDArray[np.complex128], radii: npt.NDArray[np.float64]
                  ) -> None:
         self.centres = centres
@@ -85,6 +88,13 @@ class DiscIndex:
             # Python lists, bisected in Python: a question looks at a few columns only.
             self.keys: List[int] = flat[self.order].tolist()
             self.columns: List[int] = np.unique(keys[0] - self.low[0]).tolist()
+            # Where every bucket's discs begin in that order (bisect_left of its key, and
+            # the end as the next bucket's begin), unless the box of buckets is far larger
+            # than the discs are many (circles far apart): then the keys are bisected.
+            buckets = (self.columns[-1] + 1) * self.rows
+            self.starts: Optional[List[int]] = (
+                np.searchsorted(flat[self.order], np.arange(buckets + 1)).tolist()
+                if buckets <= self.TABLE * len(radii) else None)
 
     def near(self, points: Sequence[complex]) -> npt.NDArray[np.intp]:
         """
@@ -111,11 +121,14 @@ class DiscIndex:
         else:
             columns = self.columns[bisect.bisect_left(self.columns, x0):
                                    bisect.bisect_right(self.columns, x1)]
-        keys, rows = self.keys, self.rows
+        keys, rows, starts = self.keys, self.rows, self.starts
         slices = []
         for column in columns:
-            begin = bisect.bisect_left(keys, column * rows + y0)
-            end = bisect.bisect_right(keys, column * rows + y1, begin)
+            if starts is not None:
+                begin, end = starts[column * rows + y0], starts[column * rows + y1 + 1]
+            else:
+                begin = bisect.bisect_left(keys, column * rows + y0)
+                end = bisect.bisect_right(keys, column * rows + y1, begin)
             if begin < end:
                 slices.append(self.order[begin:end])
         if not slices:
