@@ -3,6 +3,7 @@ The inflated discs of the taut pull (:mod:`~apf_dwa_planner.core.taut`) and thei
 
 :class:`DiscIndex` answers which discs cut a polyline and how deep; the distances from
 centres to the pieces of a polyline are measured here for it and for the seed's sides.
+:class:`DiscList` is a list of discs that holds them as arrays too (:func:`disc_arrays`).
 Points and centres are complex numbers ``x + 1j * y`` in m.
 """
 
@@ -14,6 +15,31 @@ from typing import List, Optional, Sequence, Tuple
 
 import numpy as np
 import numpy.typing as npt
+
+
+class DiscList(List[Tuple[complex, float]]):
+    """
+    A list of discs (centres and radii in m) that holds the same numbers as arrays too.
+
+    ``centres`` (complex) and ``radii`` are the list's values in its order, the same bits,
+    so that the taut pull takes the thousands of a map's discs without reading the list
+    back a tuple at a time (:func:`disc_arrays`). Made whole and not changed after.
+    """
+
+    def __init__(self, discs: List[Tuple[complex, float]],
+                 centres: npt.NDArray[np.complex128], radii: npt.NDArray[np.float64]) -> None:
+        super().__init__(discs)
+        self.centres = centres
+        self.radii = radii
+
+
+def disc_arrays(discs: Sequence[Tuple[complex, float]]
+                ) -> Tuple[npt.NDArray[np.complex128], npt.NDArray[np.float64]]:
+    """Return the centres and radii of discs as arrays: a :class:`DiscList`'s own, else read."""
+    if isinstance(discs, DiscList):
+        return discs.centres, discs.radii
+    return (np.array([c for c, _ in discs], dtype=np.complex128),
+            np.array([r for _, r in discs], dtype=np.float64))
 
 
 class DiscIndex:
@@ -40,6 +66,9 @@ class DiscIndex:
     PLAIN = 16
     """Up to this many vertices :meth:`deepest` works in plain Python (with few discs)."""
 
+    TABLE = 16
+    """Buckets per disc up to which the index keeps where every bucket begins."""
+
     def __init__(self, centres: npt.NDArray[np.complex128], radii: npt.NDArray[np.float64]
                  ) -> None:
         self.centres = centres
@@ -59,6 +88,13 @@ class DiscIndex:
             # Python lists, bisected in Python: a question looks at a few columns only.
             self.keys: List[int] = flat[self.order].tolist()
             self.columns: List[int] = np.unique(keys[0] - self.low[0]).tolist()
+            # Where every bucket's discs begin in that order (bisect_left of its key, and
+            # the end as the next bucket's begin), unless the box of buckets is far larger
+            # than the discs are many (circles far apart): then the keys are bisected.
+            buckets = (self.columns[-1] + 1) * self.rows
+            self.starts: Optional[List[int]] = (
+                np.searchsorted(flat[self.order], np.arange(buckets + 1)).tolist()
+                if buckets <= self.TABLE * len(radii) else None)
 
     def near(self, points: Sequence[complex]) -> npt.NDArray[np.intp]:
         """
@@ -85,11 +121,14 @@ class DiscIndex:
         else:
             columns = self.columns[bisect.bisect_left(self.columns, x0):
                                    bisect.bisect_right(self.columns, x1)]
-        keys, rows = self.keys, self.rows
+        keys, rows, starts = self.keys, self.rows, self.starts
         slices = []
         for column in columns:
-            begin = bisect.bisect_left(keys, column * rows + y0)
-            end = bisect.bisect_right(keys, column * rows + y1, begin)
+            if starts is not None:
+                begin, end = starts[column * rows + y0], starts[column * rows + y1 + 1]
+            else:
+                begin = bisect.bisect_left(keys, column * rows + y0)
+                end = bisect.bisect_right(keys, column * rows + y1, begin)
             if begin < end:
                 slices.append(self.order[begin:end])
         if not slices:
