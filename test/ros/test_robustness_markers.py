@@ -107,8 +107,12 @@ def test_duplicate_keys_in_one_array_last_wins(rocky):
     rocky.assert_next_goal_planned([ROCK, (1.0, -3.0, 0.5)])
 
 
-def test_ten_thousand_markers_in_one_array(rocky):
+def test_ten_thousand_markers_in_one_array(make_harness):
     """A grid of 10,000 small circles the path must weave through, then cleared again."""
+    # The far plan takes about 0.55 s here alone and passed the default 1 s timeout under
+    # load (other processes on both cores): a test of markers, not of speed, so 5 s.
+    rocky = make_harness(timeout=5.0)
+    rocky.set_obstacles([ROCK])
     xs = np.arange(-50.0, 50.0) + 0.5
     gx, gy = np.meshgrid(xs, xs)
     grid = np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, 0.1)], axis=1)
