@@ -411,6 +411,10 @@ class GridField:
         """
         return self._segments.clear(starts, ends, margin)
 
+    def first_clear_map(self, starts: ComplexArray, ends: ComplexArray, margin: float) -> int:
+        """Return the first ``k`` where :meth:`segments_clear_map` passes, or -1 where none."""
+        return self._segments.first_clear(starts, ends, margin)
+
     def global_clearance(self, points: FloatArray, exact_below: Optional[float] = None
                          ) -> FloatArray:
         """

@@ -47,6 +47,9 @@ SPARSE = 16384
 STRIDE = 8
 """Stride of the coarse pass's sparse look, before it looks at every sample."""
 
+FIRST_GROUP = 8
+"""Open segments in the first fine test of :meth:`MapSegments.first_clear` (then doubling)."""
+
 _OFFSETS: Dict[int, Tuple[FloatArray, IntArray, IntArray]] = {}
 
 
@@ -378,22 +381,75 @@ class MapSegments:
             ``True`` where the segment passes against every disc of the map.
 
         """
-        h, r = self.h, self.disc_radius
         if len(starts) == 0:
             return np.zeros(0, dtype=bool)
-        # Framed cell units: framed cell (row, col) spans [col, col + 1) x [row, row + 1).
-        a = (starts - self.origin) * (self.to_map / h) + (1 + 1j)
-        d = (ends - starts) * (self.to_map / h)
-        if not (margin > h and len(starts) >= COARSE):
+        a, d = self._frame(starts, ends)
+        if not (margin > self.h and len(starts) >= COARSE):
             return self._fine(starts, ends, a, d, margin)
+        clear, open_ = self._coarse(a, d, margin)
+        if len(open_):
+            clear[open_] = self._fine(starts[open_], ends[open_], a[open_], d[open_], margin)
+        return clear
+
+    def first_clear(self, starts: ComplexArray, ends: ComplexArray, margin: float) -> int:
+        """
+        Return the first ``k`` where :meth:`clear` passes segment ``k``, or -1 where none.
+
+        Each segment's answer is its own whichever segments share the call, so the answer
+        is that of :meth:`clear`; it tests less: after the coarse pass only the open
+        segments before the first one that it finds clear are tested finely (a later one
+        cannot be the first), in order, in groups of doubling size until one passes.
+        """
+        count = len(starts)
+        if count == 0:
+            return -1
+        a, d = self._frame(starts, ends)
+        if not (margin > self.h and count >= COARSE):
+            passed = np.flatnonzero(self._fine(starts, ends, a, d, margin))
+            return int(passed[0]) if len(passed) else -1
+        clear, open_ = self._coarse(a, d, margin)
+        passed = np.flatnonzero(clear)
+        first = int(passed[0]) if len(passed) else -1
+        if first >= 0:
+            open_ = open_[:int(np.searchsorted(open_, first))]
+        done, size = 0, FIRST_GROUP
+        while done < len(open_):
+            group = open_[done:done + size]
+            fine = np.flatnonzero(self._fine(starts[group], ends[group], a[group], d[group],
+                                             margin))
+            if len(fine):
+                return int(group[fine[0]])
+            done += size
+            size *= 2
+        return first
+
+    def _frame(self, starts: ComplexArray, ends: ComplexArray
+               ) -> Tuple[ComplexArray, ComplexArray]:
+        """Return the start ``a`` and the step ``d`` of every segment in framed cell units."""
+        h = self.h
+        # Framed cell units: framed cell (row, col) spans [col, col + 1) x [row, row + 1).
+        return (starts - self.origin) * (self.to_map / h) + (1 + 1j), \
+            (ends - starts) * (self.to_map / h)
+
+    def _coarse(self, a: ComplexArray, d: ComplexArray, margin: float
+                ) -> Tuple[BoolArray, IntArray]:
+        """
+        Run the coarse pass of :meth:`clear` (for ``margin > h``): samples ``margin`` apart.
+
+        Returns
+        -------
+        clear : ndarray of bool, shape (S,)
+            The segments that it finds clear.
+        open_ : ndarray of int
+            The segments that it leaves open (neither clear nor blocked), increasing.
+
+        """
+        h, r = self.h, self.disc_radius
         half = h * math.sqrt(0.5)
         bar = margin + r - half
         low = self._lowest(a, d, np.ceil(np.abs(d) / (margin / h)).astype(np.intp) + 1, bar)
         clear = low >= margin + 0.5 * margin + half + r + self.rounding
-        open_ = np.flatnonzero(~clear & (low >= bar))
-        if len(open_):
-            clear[open_] = self._fine(starts[open_], ends[open_], a[open_], d[open_], margin)
-        return clear
+        return clear, np.flatnonzero(~clear & (low >= bar))
 
     def _fine(self, starts: ComplexArray, ends: ComplexArray, a: ComplexArray, d: ComplexArray,
               margin: float) -> BoolArray:

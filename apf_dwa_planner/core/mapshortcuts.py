@@ -9,7 +9,7 @@ for the taut pull, as a :class:`~apf_dwa_planner.core.discindex.DiscList`.
 from __future__ import annotations
 
 import math
-from typing import List, Tuple, TYPE_CHECKING
+from typing import List, Optional, Tuple, TYPE_CHECKING
 
 from apf_dwa_planner.core.discindex import disc_arrays
 from apf_dwa_planner.core.discindex import DiscList
@@ -46,6 +46,33 @@ class GridShortcuts(DiscShortcuts):
         starts = np.full(len(targets), anchor, dtype=np.complex128)
         clear &= self.field.segments_clear_map(starts, targets, self.margin)
         return clear
+
+    def farthest(self, anchor: complex, targets: ComplexArray) -> int:
+        """
+        Return the last ``k`` where :meth:`fan` passes ``anchor -> targets[k]``, or -1.
+
+        The map's test only of the shortcuts that the circles pass, from the last
+        (:meth:`~apf_dwa_planner.core.mapexact.MapSegments.first_clear`: the same answers,
+        fewer fine tests).
+        """
+        among = np.flatnonzero(super().fan(anchor, targets))[::-1]
+        if len(among) == 0:
+            return -1
+        first = self.field.first_clear_map(np.full(len(among), anchor, dtype=np.complex128),
+                                           targets[among], self.margin)
+        return int(among[first]) if first >= 0 else -1
+
+    def first_pair(self, starts: ComplexArray, ends: ComplexArray) -> Optional[int]:
+        """
+        Return the first ``k`` where the shortcut ``starts[k] -> ends[k]`` keeps the margin.
+
+        The answers of :meth:`fan` (each segment's own), -1 where none passes
+        (:meth:`~apf_dwa_planner.core.mapexact.MapSegments.first_clear`); ``None`` on a map
+        with circles, whose tests go by fans.
+        """
+        if len(self.radii):
+            return None
+        return self.field.first_clear_map(starts, ends, self.margin)
 
     def fans(self, anchors: ComplexArray, targets: ComplexArray) -> BoolArray:
         """

@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import heapq
 import time
-from typing import List, Optional, Sequence, Tuple, Union
+from typing import Callable, List, Optional, Sequence, Tuple, Union
 
 from apf_dwa_planner.core.config import SHORTENING_MODES
 from apf_dwa_planner.core.field import as_field
@@ -96,7 +96,19 @@ def _paper_next(points: ComplexArray, anchor: int, discs: Shortcuts) -> int:
 
 def _farthest_next(points: ComplexArray, anchor: int, discs: Shortcuts,
                    deadline: Optional[float] = None) -> int:
-    """Farthest point from the anchor whose shortcut is accepted (chunks from the end)."""
+    """
+    Farthest point from the anchor whose shortcut is accepted.
+
+    A tester with a ``farthest`` method (a map's,
+    :meth:`~apf_dwa_planner.core.mapshortcuts.GridShortcuts.farthest`) gives the last
+    accepted point of the rest of the path at once (the answer of its fan, with fewer
+    tests); the others fan chunks from the end until one has an accepted shortcut.
+    """
+    farthest = getattr(discs, 'farthest', None)
+    if farthest is not None:
+        _check(deadline)
+        last = farthest(points[anchor], points[anchor + 2:]) if anchor + 2 < len(points) else -1
+        return anchor + 2 + last if last >= 0 else anchor + 1
     stop = len(points)
     while stop > anchor + 2:
         _check(deadline)
@@ -296,17 +308,45 @@ def drop_pockets(points: ComplexArray, spans: Sequence[Tuple[int, int]], discs: 
             back *= 2
         anchors = np.array([s - b for b in backs] + [begin])
         targets = points[s + 1:t + 1]
-        clear = _fans(discs, points[anchors], targets, deadline)
-        saving = np.where(clear, arc[s + 1:t + 1] - arc[anchors, None]
-                          - np.abs(targets - points[anchors, None]), -np.inf)
-        # The largest saving, the first anchor and then the first target among equals: the
-        # choice of trying the anchors in turn and keeping a strictly larger saving.
-        best = int(np.argmax(saving))
-        row, j = divmod(best, len(targets))
-        cut = (int(anchors[row]), s + 1 + j) if saving[row, j] > 0.0 else None
-        if cut is not None:
-            keep[cut[0] + 1:cut[1]] = False
+        saving = (arc[s + 1:t + 1] - arc[anchors, None]
+                  - np.abs(targets - points[anchors, None]))
+        first_pair = getattr(discs, 'first_pair', None)
+        best = (_best_pair(first_pair, points[anchors], targets, saving)
+                if first_pair is not None else None)
+        if best is None:
+            clear = _fans(discs, points[anchors], targets, deadline)
+            saving = np.where(clear, saving, -np.inf)
+            # The largest saving, the first anchor and then the first target among equals:
+            # the choice of trying the anchors in turn and keeping a strictly larger saving.
+            best = int(np.argmax(saving))
+            if not saving.flat[best] > 0.0:
+                best = -1
+        if best >= 0:
+            row, j = divmod(best, len(targets))
+            keep[int(anchors[row]) + 1:s + 1 + j] = False
     return np.flatnonzero(keep).tolist()
+
+
+def _best_pair(first_pair: Callable[[ComplexArray, ComplexArray], Optional[int]],
+               anchors: ComplexArray, targets: ComplexArray, saving: FloatArray
+               ) -> Optional[int]:
+    """
+    Flat index of the link ``anchors[i] -> targets[k]`` that :func:`drop_pockets` cuts.
+
+    The link of the largest positive ``saving`` (shape (A, K)) among those that pass, the
+    first in flat order among equals, or -1 where none passes: the savings are known
+    before the tests, so the links are handed over in that order and the first that
+    passes is the answer (``first_pair``, which tests fewer). ``None`` where the tester
+    cannot test single links.
+    """
+    flat = saving.reshape(-1)
+    order = np.flatnonzero(flat > 0.0)
+    order = order[np.argsort(-flat[order], kind='stable')]    # equal savings in flat order
+    rows, cols = np.divmod(order, len(targets))
+    first = first_pair(anchors[rows], targets[cols])
+    if first is None:
+        return None
+    return int(order[first]) if first >= 0 else -1
 
 
 def shorten_path(path: FloatArray, obstacles: Obstacles, safety_margin: float,
