@@ -93,6 +93,9 @@ class Grid:
         self.firm: BoolArray = np.zeros((self.rows, self.cols), dtype=bool)
         self._flags: Optional[bytes] = None
         self._sights: Dict[Tuple[complex, complex], int] = {}
+        self.exact_answers: Dict[Tuple[complex, complex, float], bool] = {}
+        """The exact tests' answers of shortcuts ``(a, b, margin)`` over the grid's field
+        (:class:`~apf_dwa_planner.core.navfunction.SightShortcuts` keeps them)."""
         # The lattice as Python floats (the same values; numpy scalars are slower to add).
         self._x0, self._y0 = self._xl[0], self._yl[0]
         self._dx = float((xmax - xmin) / (self.cols - 1)) if self.cols > 1 else 1.0

@@ -16,6 +16,7 @@ import math
 from typing import Callable, List, Tuple
 
 from apf_dwa_planner.core.cells import Grid
+from apf_dwa_planner.core.cells import SIGHT_MEMO
 from apf_dwa_planner.core.field import Box
 from apf_dwa_planner.core.field import Shortcuts
 from apf_dwa_planner.core.geometry import BoolArray
@@ -159,7 +160,11 @@ class SightShortcuts:
     rectangle test with the route's micrometre to spare; one through a cell that is not
     optimistic comes closer than the margin to an obstacle and fails it (the route's points
     keep the margin) (:meth:`~apf_dwa_planner.core.cells.Grid.sight`). Only the others are
-    tested exactly: the answers are those of the exact tests.
+    tested exactly: the answers are those of the exact tests. The grid keeps the exact
+    answers (:attr:`~apf_dwa_planner.core.cells.Grid.exact_answers`, up to
+    :data:`~apf_dwa_planner.core.cells.SIGHT_MEMO` of them): a grid serves the field it was
+    built from alone (a plan's, or a prepared map's without circles, whose map alone
+    answers), and later routes ask some shortcuts again.
 
     Parameters
     ----------
@@ -184,11 +189,23 @@ class SightShortcuts:
         """Which shortcuts ``anchor -> targets[k]`` pass the rectangle test."""
         self.deadline()
         sight = self.grid.sight
-        seen = [sight(anchor, t) for t in targets.tolist()]
+        ends = targets.tolist()
+        seen = [sight(anchor, t) for t in ends]
         clear = np.array([s == 1 for s in seen], dtype=bool)
         if 0 in seen:
+            # The exact answers that the grid keeps for its field, the others asked.
+            known = self.grid.exact_answers
+            margin = self.margin
+            answers = [known.get((anchor, ends[k], margin)) if s == 0 else True
+                       for k, s in enumerate(seen)]
+            ask = [k for k, s in enumerate(seen) if s == 0 and answers[k] is None]
+            if ask:
+                if len(known) >= SIGHT_MEMO:
+                    known.clear()
+                for k, passed in zip(ask, self.exact.fan(anchor, targets[ask]).tolist()):
+                    answers[k] = known[(anchor, ends[k], margin)] = passed
             doubt = [k for k, s in enumerate(seen) if s == 0]
-            clear[doubt] = self.exact.fan(anchor, targets[doubt])
+            clear[doubt] = [answers[k] for k in doubt]
         return clear
 
     def keep_near(self, points: List[complex], slack: float) -> None:
