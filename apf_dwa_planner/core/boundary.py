@@ -245,7 +245,11 @@ class BoundaryEscape:
             if walker.try_arrive():
                 return None
             q = walker.q
-            field.update(q, look)
+            # Every question below is asked at q itself, and a list exact at q holds every
+            # obstacle within its reach of q (the look-ahead's arcs need look + look_margin,
+            # within it): the same obstacles in the same order as a list made for the
+            # look's radius, rebuilt less often.
+            field.update(q)
             obstacle_arcs, long_arcs = field.blocked_arcs_pair(q, step, margin, look,
                                                                look_margin)
             wall_arcs = border_arcs(q, step, self.bounds)
@@ -330,7 +334,7 @@ class BoundaryEscape:
             self.path.spend(1)
             if n & 15 == 15:
                 self.path.check_time()
-            field.update(q, stride)
+            field.update(q)                     # the questions are asked at q
             obstacle_arcs = field.blocked_arcs(q, stride, margin)
             wall_arcs = border_arcs(q, stride, bounds)
             if n and self._leave_point(q, obstacle_arcs + wall_arcs, reference):

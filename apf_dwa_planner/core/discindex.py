@@ -16,6 +16,9 @@ from typing import List, Optional, Sequence, Tuple
 import numpy as np
 import numpy.typing as npt
 
+Box = Tuple[complex, float, float, float, float, float]
+"""A disc and its box: (centre, radius, x - r, x + r, y - r, y + r) in m."""
+
 
 class DiscList(List[Tuple[complex, float]]):
     """
@@ -79,6 +82,9 @@ class DiscIndex:
         self.bucketed = len(radii) > self.SMALL
         # The plain Python questions of :meth:`deepest` are for few discs only.
         self.listed = [] if self.bucketed else list(zip(centres.tolist(), radii.tolist()))
+        # With each disc its box (the same sums as the box test would form at every call).
+        self.boxes = [(c, r, c.real - r, c.real + r, c.imag - r, c.imag + r)
+                      for c, r in self.listed]
         if self.bucketed:
             keys = np.floor(np.stack([centres.real, centres.imag]) / self.size).astype(np.int64)
             self.low = (int(keys[0].min()), int(keys[1].min()))
@@ -171,7 +177,7 @@ class DiscIndex:
         steps of :meth:`cuts` without the cost of numpy calls on tiny arrays.
         """
         if not self.bucketed and len(points) <= self.PLAIN:
-            return _deepest_plain(points, self.listed, skip)
+            return _deepest_plain(points, self.boxes, skip)
         discs, depth = self.cuts(points, skip)
         if len(discs) == 0:
             return None
@@ -179,34 +185,40 @@ class DiscIndex:
         return float(depth[k]), int(discs[k])
 
 
-def _deepest_plain(points: Sequence[complex], discs: Sequence[Tuple[complex, float]],
+def _deepest_plain(points: Sequence[complex], boxes: Sequence[Box],
                    skip: Tuple[int, ...]) -> Optional[Tuple[float, int]]:
     """
-    :meth:`DiscIndex.deepest` over all ``discs`` (centres, inflated radii in m), in Python.
+    :meth:`DiscIndex.deepest` over all discs (centres, inflated radii in m), in Python.
 
-    Every step is the one of :func:`_piece_distances` on Python ``complex`` and ``float``,
-    and the first of equal depths wins, as :func:`numpy.argmax` picks it. numpy's complex
-    ``abs`` and products can differ from Python's in the last bit, so a depth may differ
-    from the numpy path's by that rounding, and the disc picked only where two depths tie
-    within it.
+    ``boxes`` holds every disc as (centre, radius, x - r, x + r, y - r, y + r), in the
+    index's order. Every step is the one of :func:`_piece_distances` on Python ``complex``
+    and ``float`` (the clamp of the nearest point's parameter written as the comparisons of
+    ``min(max(t, 0.0), 1.0)``, which keep ``-0.0`` and NaN as they do), and the first of
+    equal depths wins, as :func:`numpy.argmax` picks it. numpy's complex ``abs`` and
+    products can differ from Python's in the last bit, so a depth may differ from the numpy
+    path's by that rounding, and the disc picked only where two depths tie within it.
     """
     pieces = []
     for a, b in zip(points, points[1:]):
         delta = b - a
         length2 = delta.real * delta.real + delta.imag * delta.imag
         pieces.append((a, delta, delta.conjugate(), length2 if length2 != 0.0 else 1.0))
-    x0, x1 = min(p.real for p in points), max(p.real for p in points)
-    y0, y1 = min(p.imag for p in points), max(p.imag for p in points)
+    xs = [p.real for p in points]
+    ys = [p.imag for p in points]
+    x0, x1, y0, y1 = min(xs), max(xs), min(ys), max(ys)
     best: Optional[Tuple[float, int]] = None
-    for i, (centre, radius) in enumerate(discs):
+    for i, (centre, radius, left, right, bottom, top) in enumerate(boxes):
         # A disc beyond its radius from the polyline's box is farther than that from the
         # polyline, by far more than rounding: its depth is negative.
-        if (centre.real + radius < x0 or centre.real - radius > x1
-                or centre.imag + radius < y0 or centre.imag - radius > y1 or i in skip):
+        if right < x0 or left > x1 or top < y0 or bottom > y1 or i in skip:
             continue
         distance = math.inf
         for a, delta, conjugate, length2 in pieces:
-            t = min(max(((centre - a) * conjugate).real / length2, 0.0), 1.0)
+            t = ((centre - a) * conjugate).real / length2
+            if 0.0 > t:                             # max(t, 0.0)
+                t = 0.0
+            if 1.0 < t:                             # min(t, 1.0)
+                t = 1.0
             d = abs(centre - (a + t * delta))
             if d < distance:
                 distance = d

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import functools
 import math
-from typing import List, Optional, Sequence, Tuple
+from typing import cast, List, Optional, Sequence, Tuple
 
 from apf_dwa_planner.core.field import Arc
 from apf_dwa_planner.core.geometry import BoolArray
@@ -308,11 +308,13 @@ def arcs_mask(arcs: Sequence[Arc], num_candidates: int) -> BoolArray:
 
     """
     angles = _candidate_angles(num_candidates)
-    blocked = np.zeros(num_candidates, dtype=bool)
-    for centre, half_width in arcs:
-        offset = (angles - centre + math.pi) % TWO_PI - math.pi
-        blocked |= np.abs(offset) < half_width + ARC_SLACK
-    return blocked
+    if len(arcs) == 0:
+        return np.zeros(num_candidates, dtype=bool)
+    # All arcs at once, one row each: every element by the same IEEE operations as the
+    # test of one arc (wrap_angle of the offset, the widened half-width), so the same mask.
+    table = np.array(arcs, dtype=np.float64).reshape(-1, 2)
+    offset = (angles[None, :] - table[:, :1] + math.pi) % TWO_PI - math.pi
+    return cast(BoolArray, (np.abs(offset) < table[:, 1:] + ARC_SLACK).any(axis=0))
 
 
 def turning_side(motion: npt.NDArray[np.complex128], to_goal: npt.NDArray[np.complex128],
@@ -385,6 +387,10 @@ def border_arcs(q: complex, length: float, bounds: Optional[Tuple[float, float, 
     if bounds is None:
         return []
     xmin, ymin, xmax, ymax = bounds
+    x, y = q.real, q.imag
+    if (xmax - x >= length and y - ymin >= length and x - xmin >= length
+            and ymax - y >= length):
+        return []           # every room of the loop below is at least the step: no arc
     arcs = []
     for room, centre in ((xmax - q.real, 0.0), (q.imag - ymin, -0.5 * math.pi),
                          (q.real - xmin, math.pi), (ymax - q.imag, 0.5 * math.pi)):
